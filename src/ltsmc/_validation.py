@@ -1,0 +1,121 @@
+"""Small validation helpers shared by parameter dataclasses and scenario files.
+
+Every check raises :class:`ParameterError`, which names the offending field, says what
+is wrong and shows the value received.  The scenario layer prefixes the TOML section so
+that a user sees ``error: controller.phi: must be > 0 (got -0.1)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ParameterError", "per_joint", "positive", "nonneg", "finite", "choice", "positive_int"]
+
+
+class ParameterError(ValueError):
+    """A parameter is out of its allowed range.
+
+    Parameters
+    ----------
+    key
+        Dotted name of the parameter (``"phi"``, ``"controller.phi"``).
+    problem
+        What is wrong, phrased as the rule (``"must be > 0"``).
+    value
+        The value that was received.
+    """
+
+    def __init__(self, key: str, problem: str, value: Any = None, *, show_value: bool = True):
+        self.key = key
+        self.problem = problem
+        self.value = value
+        self.show_value = show_value
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        got = f" (got {_fmt(self.value)})" if self.show_value else ""
+        return f"{self.key}: {self.problem}{got}"
+
+    def prefixed(self, prefix: str) -> "ParameterError":
+        """The same error with ``prefix.`` in front of the key."""
+        key = f"{prefix}.{self.key}" if prefix else self.key
+        return ParameterError(key, self.problem, self.value, show_value=self.show_value)
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    if isinstance(value, np.ndarray):
+        return _fmt(value.tolist())
+    return str(value)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
+def finite(key: str, value: Any) -> float:
+    """A finite real number, returned as ``float``."""
+    if not _is_number(value):
+        raise ParameterError(key, "must be a number", value)
+    v = float(value)
+    if not math.isfinite(v):
+        raise ParameterError(key, "must be finite", value)
+    return v
+
+
+def positive(key: str, value: Any) -> float:
+    """A finite number > 0."""
+    v = finite(key, value)
+    if not v > 0:
+        raise ParameterError(key, "must be > 0", value)
+    return v
+
+
+def nonneg(key: str, value: Any) -> float:
+    """A finite number >= 0."""
+    v = finite(key, value)
+    if v < 0:
+        raise ParameterError(key, "must be >= 0", value)
+    return v
+
+
+def positive_int(key: str, value: Any, minimum: int = 1) -> int:
+    """An integer >= ``minimum`` (booleans and floats are refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ParameterError(key, f"must be an integer >= {minimum}", value)
+    if value < minimum:
+        raise ParameterError(key, f"must be an integer >= {minimum}", value)
+    return int(value)
+
+
+def choice(key: str, value: Any, allowed: Sequence[str]) -> str:
+    """One of the ``allowed`` strings."""
+    if not isinstance(value, str) or value not in allowed:
+        opts = " | ".join(f'"{a}"' for a in allowed)
+        raise ParameterError(key, f"must be one of {opts}", value)
+    return value
+
+
+def per_joint(key: str, value: Any, check=finite, n: int = 3) -> tuple[float, ...]:
+    """A scalar (applied to every joint) or a list of ``n`` numbers, each passing ``check``."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        if len(value) != n:
+            raise ParameterError(key, f"must be a number or a list of {n} numbers", value)
+        out = []
+        for v in value:
+            try:
+                out.append(check(key, v))
+            except ParameterError as err:
+                raise ParameterError(key, err.problem + " for every joint", value) from None
+        return tuple(out)
+    v = check(key, value)
+    return (v,) * n

@@ -1,0 +1,66 @@
+"""Pieces shared by the sliding-mode family, written once for numpy and numba.
+
+All functions take per-joint components (floats inside numba kernels, arrays over a batch
+in numpy) and are made callable from compiled code with ``register_jitable``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba.extending import register_jitable
+
+from ..models import _puma560_formulas as F
+
+# Switching-function codes (parsed once from names at the edge).
+SWITCHING = {"sign": 0.0, "sat": 1.0, "tanh": 2.0}
+GAIN_UNITS = {"torque": 0.0, "acceleration": 1.0}
+INTEGRAL = {"continuous": 0.0, "sum": 1.0}
+
+terms = F.terms
+bias = F.bias
+mass_times = F.mass_times
+
+
+@register_jitable
+def psi(code, s, phi):
+    """Switching function: sign(s) (sign(0) = 0), sat(s/phi) or tanh(s/phi)."""
+    if code == 0.0:
+        return np.sign(s)
+    if code == 1.0:
+        return np.minimum(np.maximum(s / phi, -1.0), 1.0)
+    return np.tanh(s / phi)
+
+
+@register_jitable
+def integrate_error(code, i_prev, e, dt):
+    """Error integral updated with the current sample: ``I + e dt`` or the running sum."""
+    if code == 1.0:
+        return i_prev + e
+    return i_prev + e * dt
+
+
+@register_jitable
+def model_torque(t, n, a0, a1, a2, r0, r1, r2, accel_units):
+    """``M a + N + r`` (torque units) or ``M (a + r) + N`` (acceleration units)."""
+    if accel_units == 1.0:
+        m0, m1, m2 = mass_times(t, a0 + r0, a1 + r1, a2 + r2)
+        return m0 + n[0], m1 + n[1], m2 + n[2]
+    m0, m1, m2 = mass_times(t, a0, a1, a2)
+    return m0 + n[0] + r0, m1 + n[1] + r1, m2 + n[2] + r2
+
+
+@register_jitable
+def lyapunov(t, s0, s1, s2):
+    """``V = 1/2 S^T M S`` with the controller's nominal M."""
+    m0, m1, m2 = mass_times(t, s0, s1, s2)
+    return 0.5 * (s0 * m0 + s1 * m1 + s2 * m2)
+
+
+@register_jitable
+def reach_rate(t, k, i, accel_units):
+    """Guaranteed reaching rate of |S_i| from the switching gain alone: K_i / M_ii (torque
+    units) or K_i (acceleration units); the reaching-time bound is |S_i(0)| / rate."""
+    if accel_units == 1.0:
+        return k + 0.0 * t[0]
+    mii = t[0] if i == 0 else (t[3] if i == 1 else t[5])
+    return k / mii

@@ -1,0 +1,83 @@
+"""Adaptive-gain SMC (Huang, Kuo & Chang 2008: monotone adaptation with a dead zone)::
+
+    S    = lam e + ed
+    K^  <- min(K^ + gamma |S| dt, K_max)  while |S| > phi, else unchanged
+           (controller state, K^(0) = K0, updated with the current sample)
+    tau  = M^(q) (qdd_d + lam ed) + N^(q, qd) + K^ sat(S / phi)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from numba.extending import register_jitable
+
+from .._validation import ParameterError, per_joint, positive
+from ..models import Puma560
+from . import _sliding as sl
+from .base import Controller
+
+_LAM, _GAM, _PHI, _K0, _KMAX = 0, 3, 6, 9, 12
+
+
+@register_jitable
+def _ad_joint(g, i, dt, q, qd, r, rd, rdd, st):
+    e = r[i] - q[i]
+    ed = rd[i] - qd[i]
+    lam = g[_LAM + i]
+    phi = g[_PHI + i]
+    s = lam * e + ed
+    a_s = np.abs(s)
+    grow = a_s > phi                      # dead zone: adapt only outside the boundary layer
+    k = st[i] + grow * (np.minimum(st[i] + g[_GAM + i] * a_s * dt, g[_KMAX + i]) - st[i])
+    return k, s, rdd[i] + lam * ed, k * sl.psi(1.0, s, phi)
+
+
+@register_jitable
+def adaptive_smc_law(g, ph, dt, q, qd, r, rd, rdd, st, tau, dg):
+    """Adaptive-gain SMC law on per-joint components."""
+    k0, s0, a0, r0 = _ad_joint(g, 0, dt, q, qd, r, rd, rdd, st)
+    k1, s1, a1, r1 = _ad_joint(g, 1, dt, q, qd, r, rd, rdd, st)
+    k2, s2, a2, r2 = _ad_joint(g, 2, dt, q, qd, r, rd, rdd, st)
+    st[0], st[1], st[2] = k0, k1, k2
+    t = sl.terms(ph, q[1], q[2])
+    n = sl.bias(t, qd[0], qd[1], qd[2])
+    tau[0], tau[1], tau[2] = sl.model_torque(t, n, a0, a1, a2, r0, r1, r2, 0.0)
+    dg[0], dg[1], dg[2] = s0, s1, s2
+    dg[3] = sl.lyapunov(t, s0, s1, s2)
+    dg[4] = sl.reach_rate(t, k0, 0, 0.0)
+    dg[5] = sl.reach_rate(t, k1, 1, 0.0)
+    dg[6] = sl.reach_rate(t, k2, 2, 0.0)
+    dg[7], dg[8], dg[9] = k0, k1, k2
+
+
+@dataclass(frozen=True)
+class AdaptiveSMC(Controller):
+    """Adaptive-gain SMC; ``K0``, ``K_max`` in N m, ``gamma`` in N m s^-1 per unit |S|."""
+
+    lam: tuple[float, float, float] = (1.0, 6.0, 8.0)
+    gamma: tuple[float, float, float] = (20.0, 20.0, 20.0)
+    phi: tuple[float, float, float] = (0.1, 0.1, 0.1)
+    K0: tuple[float, float, float] = (10.0, 10.0, 10.0)
+    K_max: tuple[float, float, float] = (200.0, 200.0, 200.0)
+    model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
+
+    law_id: ClassVar[int] = 4
+    law = staticmethod(adaptive_smc_law)
+    state_size: ClassVar[int] = 3
+    diagnostics: ClassVar[tuple[tuple[str, int], ...]] = (
+        ("S", 3), ("V", 1), ("eta", 3), ("K_hat", 3))
+
+    def __post_init__(self) -> None:
+        for name in ("lam", "gamma", "phi", "K0", "K_max"):
+            object.__setattr__(self, name, per_joint(name, getattr(self, name), positive))
+        if any(k0 > km for k0, km in zip(self.K0, self.K_max)):
+            raise ParameterError("K_max", "must be >= K0 on every joint", list(self.K_max))
+
+    def initial_state(self, batch: int) -> np.ndarray:
+        return np.tile(np.asarray(self.K0), (batch, 1))
+
+    def gains_vector(self) -> np.ndarray:
+        return np.array([*self.lam, *self.gamma, *self.phi, *self.K0, *self.K_max])

@@ -1,0 +1,143 @@
+"""Linear error-based tuning sliding-mode control, LTSMC (paper eq. 41; spec §2.2).
+
+Per joint::
+
+    a        = K_alpha e + ed + (K_alpha^2 / 2) I        (the paper's alpha before bounding)
+    alpha    = bound(a) in [alpha_min, alpha_max]        (alpha_law, below)
+    lam_tune = lam alpha
+    S        = lam_tune e + ed
+    tau      = M^(q) (qdd_d + lam_tune ed) + N^(q, qd) + K psi(S) + K_D S
+
+``alpha_law``: ``"abs-clip"`` clip(|a|, lo, hi) (default); ``"clip"`` clip(a, lo, hi);
+``"normalized"`` clip(|a| / (K_alpha |dr|), lo, hi) with ``dr`` the commanded step size;
+``"tanh"`` lo + (hi - lo) tanh(|a|).  The term ``d(lam_tune)/dt e`` of dS/dt is left out
+of the equivalent control (lam_tune treated as slowly varying, as the paper does).
+The paper's recursive reading ``lam_k = lam_{k-1} alpha_k`` drives lam to 0 geometrically
+and is not offered.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from numba.extending import register_jitable
+
+from .._validation import ParameterError, choice, finite, nonneg, per_joint, positive
+from ..models import Puma560
+from . import _sliding as sl
+from .base import Controller
+
+_LAM, _K, _KD, _PHI, _SW, _UNITS, _KA, _LAW, _ALO, _AHI, _INTEG, _AMP = (
+    0, 3, 6, 9, 12, 13, 14, 15, 16, 17, 18, 19)
+ALPHA_LAWS = {"abs-clip": 0.0, "clip": 1.0, "normalized": 2.0, "tanh": 3.0}
+
+
+@register_jitable
+def _alpha(g, i, a):
+    lo = g[_ALO]
+    hi = g[_AHI]
+    law = g[_LAW]
+    if law == 0.0:
+        return np.minimum(np.maximum(np.abs(a), lo), hi)
+    if law == 1.0:
+        return np.minimum(np.maximum(a, lo), hi)
+    if law == 2.0:
+        return np.minimum(np.maximum(np.abs(a) / (g[_KA] * g[_AMP + i]), lo), hi)
+    return lo + (hi - lo) * np.tanh(np.abs(a))
+
+
+@register_jitable
+def _ltsmc_joint(g, i, dt, q, qd, r, rd, rdd, st):
+    e = r[i] - q[i]
+    ed = rd[i] - qd[i]
+    integral = sl.integrate_error(g[_INTEG], st[i], e, dt)
+    ka = g[_KA]
+    alpha = _alpha(g, i, ka * e + ed + 0.5 * ka * ka * integral)
+    lam_t = g[_LAM + i] * alpha
+    s = lam_t * e + ed
+    acc = rdd[i] + lam_t * ed
+    rob = g[_K + i] * sl.psi(g[_SW], s, g[_PHI + i]) + g[_KD + i] * s
+    return integral, alpha, lam_t, s, acc, rob
+
+
+@register_jitable
+def ltsmc_law(g, ph, dt, q, qd, r, rd, rdd, st, tau, dg):
+    """LTSMC law on per-joint components (see module docstring)."""
+    i0, al0, l0, s0, a0, r0 = _ltsmc_joint(g, 0, dt, q, qd, r, rd, rdd, st)
+    i1, al1, l1, s1, a1, r1 = _ltsmc_joint(g, 1, dt, q, qd, r, rd, rdd, st)
+    i2, al2, l2, s2, a2, r2 = _ltsmc_joint(g, 2, dt, q, qd, r, rd, rdd, st)
+    st[0], st[1], st[2] = i0, i1, i2
+    t = sl.terms(ph, q[1], q[2])
+    n = sl.bias(t, qd[0], qd[1], qd[2])
+    tau[0], tau[1], tau[2] = sl.model_torque(t, n, a0, a1, a2, r0, r1, r2, g[_UNITS])
+    dg[0], dg[1], dg[2] = s0, s1, s2
+    dg[3] = sl.lyapunov(t, s0, s1, s2)
+    for i in range(3):
+        dg[4 + i] = sl.reach_rate(t, g[_K + i], i, g[_UNITS])
+    dg[7], dg[8], dg[9] = al0, al1, al2
+    dg[10], dg[11], dg[12] = l0, l1, l2
+
+
+@dataclass(frozen=True)
+class LTSMC(Controller):
+    """LTSMC; defaults follow spec §2.2 (sign switching, K_alpha = 0.5, abs-clip).
+
+    Parameters
+    ----------
+    lam, K, K_D, phi, gain_units, integral
+        As for :class:`ltsmc.controllers.SMC` (``phi`` only matters for sat/tanh).
+    switching : "sign" | "sat" | "tanh"
+        Default ``"sign"``: the paper claims no boundary layer is needed.
+    K_alpha : > 0
+        The paper's unnamed coefficient "K" of the tuning law.
+    alpha_law : "abs-clip" | "clip" | "normalized" | "tanh"
+    alpha_bounds : (low, high), 0 < low <= high
+    step_size : per joint, > 0
+        ``|dr|`` of the ``"normalized"`` law (commanded motion per joint).
+    """
+
+    lam: tuple[float, float, float] = (1.0, 6.0, 8.0)
+    K: tuple[float, float, float] = (10.0, 10.0, 10.0)
+    K_D: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    phi: tuple[float, float, float] = (0.1, 0.1, 0.1)
+    switching: str = "sign"
+    gain_units: str = "torque"
+    K_alpha: float = 0.5
+    alpha_law: str = "abs-clip"
+    alpha_bounds: tuple[float, float] = (0.5, 1.0)
+    integral: str = "continuous"
+    step_size: tuple[float, float, float] = (5.0, 5.0, 5.0)
+    model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
+
+    law_id: ClassVar[int] = 2
+    law = staticmethod(ltsmc_law)
+    state_size: ClassVar[int] = 3
+    diagnostics: ClassVar[tuple[tuple[str, int], ...]] = (
+        ("S", 3), ("V", 1), ("eta", 3), ("alpha", 3), ("lambda_tune", 3))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lam", per_joint("lam", self.lam, positive))
+        object.__setattr__(self, "K", per_joint("K", self.K, positive))
+        object.__setattr__(self, "K_D", per_joint("K_D", self.K_D, nonneg))
+        object.__setattr__(self, "phi", per_joint("phi", self.phi, positive))
+        object.__setattr__(self, "K_alpha", positive("K_alpha", self.K_alpha))
+        object.__setattr__(self, "step_size", per_joint("step_size", self.step_size, positive))
+        choice("switching", self.switching, tuple(sl.SWITCHING))
+        choice("gain_units", self.gain_units, tuple(sl.GAIN_UNITS))
+        choice("alpha_law", self.alpha_law, tuple(ALPHA_LAWS))
+        choice("integral", self.integral, tuple(sl.INTEGRAL))
+        b = self.alpha_bounds
+        if not isinstance(b, (list, tuple)) or len(b) != 2:
+            raise ParameterError("alpha_bounds", "must be a list [low, high]", b)
+        lo, hi = finite("alpha_bounds", b[0]), finite("alpha_bounds", b[1])
+        if not (0 < lo <= hi):
+            raise ParameterError("alpha_bounds", "must satisfy 0 < low <= high", list(b))
+        object.__setattr__(self, "alpha_bounds", (lo, hi))
+
+    def gains_vector(self) -> np.ndarray:
+        return np.array([*self.lam, *self.K, *self.K_D, *self.phi,
+                         sl.SWITCHING[self.switching], sl.GAIN_UNITS[self.gain_units],
+                         self.K_alpha, ALPHA_LAWS[self.alpha_law], *self.alpha_bounds,
+                         sl.INTEGRAL[self.integral], *self.step_size])

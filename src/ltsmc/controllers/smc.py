@@ -1,0 +1,119 @@
+"""Classical sliding-mode control (paper eqs. 14-27; spec §2.1).
+
+PD surface (default)::
+
+    S   = lam e + ed
+    tau = M^(q) (qdd_d + lam ed) + N^(q, qd) + K psi(S) + K_D S
+
+PID surface (paper, after eq. 27)::
+
+    S   = lam e + ed + (lam/2)^2 I
+    tau = M^(q) (qdd_d + lam ed + (lam/2)^2 e) + N^ + K psi(S) + K_D S
+
+with ``e = q_d - q``, ``I`` the error integral (updated with the current sample before
+use), ``psi`` = sign | sat(./phi) | tanh(./phi).  With ``gain_units = "acceleration"`` the
+robust term ``K psi(S) + K_D S`` is in rad/s^2 and multiplied by ``M^(q)``.
+The printed eq. 24 is dimensionally inconsistent; the equivalent control above is what it
+reduces to with an exact model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from numba.extending import register_jitable
+
+from .._validation import choice, nonneg, per_joint, positive
+from ..models import Puma560
+from . import _sliding as sl
+from .base import Controller
+
+# layout of the gains vector
+_LAM, _K, _KD, _PHI, _SW, _SURF, _UNITS, _INTEG = 0, 3, 6, 9, 12, 13, 14, 15
+SURFACES = {"pd": 0.0, "pid": 1.0}
+
+
+@register_jitable
+def _smc_joint(g, i, dt, q, qd, r, rd, rdd, st):
+    e = r[i] - q[i]
+    ed = rd[i] - qd[i]
+    integral = sl.integrate_error(g[_INTEG], st[i], e, dt)
+    lam = g[_LAM + i]
+    li = 0.25 * lam * lam * g[_SURF]       # (lam/2)^2 for the PID surface, 0 for PD
+    s = lam * e + ed + li * integral
+    acc = rdd[i] + lam * ed + li * e
+    rob = g[_K + i] * sl.psi(g[_SW], s, g[_PHI + i]) + g[_KD + i] * s
+    return integral, s, acc, rob
+
+
+@register_jitable
+def smc_law(g, ph, dt, q, qd, r, rd, rdd, st, tau, dg):
+    """SMC law on per-joint components (see module docstring)."""
+    i0, s0, a0, r0 = _smc_joint(g, 0, dt, q, qd, r, rd, rdd, st)
+    i1, s1, a1, r1 = _smc_joint(g, 1, dt, q, qd, r, rd, rdd, st)
+    i2, s2, a2, r2 = _smc_joint(g, 2, dt, q, qd, r, rd, rdd, st)
+    st[0], st[1], st[2] = i0, i1, i2
+    t = sl.terms(ph, q[1], q[2])
+    n = sl.bias(t, qd[0], qd[1], qd[2])
+    tau[0], tau[1], tau[2] = sl.model_torque(t, n, a0, a1, a2, r0, r1, r2, g[_UNITS])
+    dg[0], dg[1], dg[2] = s0, s1, s2
+    dg[3] = sl.lyapunov(t, s0, s1, s2)
+    for i in range(3):
+        dg[4 + i] = sl.reach_rate(t, g[_K + i], i, g[_UNITS])
+
+
+@dataclass(frozen=True)
+class SMC(Controller):
+    """Sliding-mode controller; defaults are the paper's gains with a boundary layer.
+
+    Parameters
+    ----------
+    lam : per joint, 1/s, > 0
+        Sliding-surface slope (paper: 1, 6, 8).
+    K : per joint, > 0
+        Switching gain, N m (``gain_units="torque"``) or rad/s^2 (``"acceleration"``).
+    K_D : per joint, >= 0
+        Linear sliding-variable feedback (exponential reaching), same units as ``K`` per
+        unit of S.
+    phi : per joint, > 0
+        Boundary-layer width (used by ``sat`` and ``tanh``).
+    switching : "sign" | "sat" | "tanh"
+    surface : "pd" | "pid"
+    gain_units : "torque" | "acceleration"
+    integral : "continuous" | "sum"
+        Error integral of the PID surface: time integral or running sum of samples.
+    model : Puma560
+        The controller's nominal model.
+    """
+
+    lam: tuple[float, float, float] = (1.0, 6.0, 8.0)
+    K: tuple[float, float, float] = (10.0, 10.0, 10.0)
+    K_D: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    phi: tuple[float, float, float] = (0.1, 0.1, 0.1)
+    switching: str = "sat"
+    surface: str = "pd"
+    gain_units: str = "torque"
+    integral: str = "continuous"
+    model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
+
+    law_id: ClassVar[int] = 1
+    law = staticmethod(smc_law)
+    state_size: ClassVar[int] = 3
+    diagnostics: ClassVar[tuple[tuple[str, int], ...]] = (("S", 3), ("V", 1), ("eta", 3))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lam", per_joint("lam", self.lam, positive))
+        object.__setattr__(self, "K", per_joint("K", self.K, positive))
+        object.__setattr__(self, "K_D", per_joint("K_D", self.K_D, nonneg))
+        object.__setattr__(self, "phi", per_joint("phi", self.phi, positive))
+        choice("switching", self.switching, tuple(sl.SWITCHING))
+        choice("surface", self.surface, tuple(SURFACES))
+        choice("gain_units", self.gain_units, tuple(sl.GAIN_UNITS))
+        choice("integral", self.integral, tuple(sl.INTEGRAL))
+
+    def gains_vector(self) -> np.ndarray:
+        return np.array([*self.lam, *self.K, *self.K_D, *self.phi,
+                         sl.SWITCHING[self.switching], SURFACES[self.surface],
+                         sl.GAIN_UNITS[self.gain_units], sl.INTEGRAL[self.integral]])

@@ -1,0 +1,136 @@
+"""Reference trajectories with analytic derivatives.
+
+Each reference maps times ``t`` (any shape) to ``(q_d, qd_d, qdd_d)``, each of shape
+``t.shape + (3,)``.  Derivatives are analytic; nothing is differentiated numerically.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._validation import ParameterError, nonneg, per_joint, positive
+
+__all__ = ["Reference", "Step", "Quintic", "Sine"]
+
+Array = NDArray[np.float64]
+
+
+@runtime_checkable
+class Reference(Protocol):
+    """What the simulator needs of a reference."""
+
+    def evaluate(self, t: ArrayLike) -> tuple[Array, Array, Array]:
+        """Desired position, velocity and acceleration at times ``t``."""
+        ...
+
+    @property
+    def amplitude(self) -> Array:
+        """Size of the commanded motion per joint (used by normalised tuning laws)."""
+        ...
+
+
+def _t(t: ArrayLike) -> Array:
+    return np.asarray(t, dtype=np.float64)[..., None]
+
+
+@dataclass(frozen=True)
+class Step:
+    """A step from ``initial`` to ``final`` (rad, per joint) at ``time`` (s).
+
+    ``q_d(t) = initial`` for ``t < time`` and ``final`` for ``t >= time``; the velocity and
+    acceleration are zero everywhere (the jump itself is not differentiated).
+    """
+
+    initial: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    final: tuple[float, float, float] = (5.0, 5.0, 5.0)
+    time: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "initial", per_joint("initial", self.initial))
+        object.__setattr__(self, "final", per_joint("final", self.final))
+        object.__setattr__(self, "time", nonneg("time", self.time))
+
+    def evaluate(self, t: ArrayLike) -> tuple[Array, Array, Array]:
+        tt = _t(t)
+        q = np.where(tt >= self.time, np.asarray(self.final), np.asarray(self.initial))
+        z = np.zeros_like(q)
+        return q, z, z.copy()
+
+    @property
+    def amplitude(self) -> Array:
+        return np.abs(np.asarray(self.final) - np.asarray(self.initial))
+
+
+@dataclass(frozen=True)
+class Quintic:
+    """Smooth point-to-point motion: a quintic with zero velocity and acceleration at both
+    ends, from ``initial`` at ``time`` to ``final`` at ``time + duration``."""
+
+    initial: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    final: tuple[float, float, float] = (5.0, 5.0, 5.0)
+    time: float = 1.0
+    duration: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "initial", per_joint("initial", self.initial))
+        object.__setattr__(self, "final", per_joint("final", self.final))
+        object.__setattr__(self, "time", nonneg("time", self.time))
+        object.__setattr__(self, "duration", positive("duration", self.duration))
+
+    def evaluate(self, t: ArrayLike) -> tuple[Array, Array, Array]:
+        tt = _t(t)
+        T = self.duration
+        s = np.clip((tt - self.time) / T, 0.0, 1.0)
+        inside = (tt > self.time) & (tt < self.time + T)
+        pos = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+        vel = np.where(inside, 30.0 * s**2 * (1.0 - s) ** 2 / T, 0.0)
+        acc = np.where(inside, 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / T**2, 0.0)
+        d = np.asarray(self.final) - np.asarray(self.initial)
+        return np.asarray(self.initial) + d * pos, d * vel, d * acc
+
+    @property
+    def amplitude(self) -> Array:
+        return np.abs(np.asarray(self.final) - np.asarray(self.initial))
+
+
+@dataclass(frozen=True)
+class Sine:
+    """``q_d = offset + amplitude * sin(2 pi frequency t + phase)`` per joint."""
+
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    amplitude_: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    frequency: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    phase: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "offset", per_joint("offset", self.offset))
+        object.__setattr__(self, "amplitude_", per_joint("amplitude", self.amplitude_))
+        object.__setattr__(self, "frequency", per_joint("frequency", self.frequency, positive))
+        object.__setattr__(self, "phase", per_joint("phase", self.phase))
+
+    def evaluate(self, t: ArrayLike) -> tuple[Array, Array, Array]:
+        tt = _t(t)
+        w = 2.0 * np.pi * np.asarray(self.frequency)
+        a = np.asarray(self.amplitude_)
+        arg = w * tt + np.asarray(self.phase)
+        return (np.asarray(self.offset) + a * np.sin(arg), a * w * np.cos(arg),
+                -a * w * w * np.sin(arg))
+
+    @property
+    def amplitude(self) -> Array:
+        return np.abs(np.asarray(self.amplitude_))
+
+
+def check_reference(ref: object) -> Reference:
+    """Raise a clear error when ``ref`` does not behave as a reference."""
+    if not isinstance(ref, Reference):
+        raise ParameterError("reference", "must have evaluate(t) and amplitude", type(ref).__name__)
+    q, qd, qdd = ref.evaluate(np.zeros(2))
+    for name, a in (("q_d", q), ("qd_d", qd), ("qdd_d", qdd)):
+        if np.shape(a) != (2, 3):
+            raise ParameterError(f"reference.{name}", "must have shape t.shape + (3,)", np.shape(a))
+    return ref

@@ -1,0 +1,195 @@
+"""``simulate``: connect plant, controller, reference and disturbance; record a Trajectory.
+
+Randomness: run ``i`` of root seed ``s`` owns ``SeedSequence(s, spawn_key=(i,))``, which
+spawns two children, the first for the disturbance and the second for the plant
+uncertainty.  A batch of runs therefore equals the same runs simulated one at a time
+(``runs=[i]``), and any run can be reproduced alone.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal, Sequence
+
+import numpy as np
+
+from . import engine
+from ._validation import ParameterError, positive, positive_int
+from .controllers.base import Controller
+from .disturbances import Disturbance, NoDisturbance, hold_ratio
+from .models import Puma560, Puma560Constants
+from .references import Reference, Step, check_reference
+from .trajectory import Trajectory
+from .uncertainty import NoUncertainty, Uncertainty
+
+__all__ = ["simulate", "SimulationError", "run_streams"]
+
+
+class SimulationError(RuntimeError):
+    """A run produced a non-finite or runaway state."""
+
+
+def run_streams(seed: int, run: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The (disturbance, uncertainty) generators of run ``run`` under root ``seed``."""
+    ss = np.random.SeedSequence(seed, spawn_key=(run,))
+    d_ss, u_ss = ss.spawn(2)
+    return np.random.default_rng(d_ss), np.random.default_rng(u_ss)
+
+
+def n_samples_for(duration: float, control_dt: float) -> int:
+    """Number of samples ``k = 0..N`` with ``N = duration / control_dt`` (must be integral)."""
+    r = duration / control_dt
+    n = round(r)
+    if n < 1 or abs(r - n) > 1e-9 * max(1.0, r):
+        raise ParameterError("simulation.duration", "must be a positive multiple of "
+                             f"simulation.control_dt = {control_dt:g} s", duration)
+    return n + 1
+
+
+def simulate(
+    controller: Controller,
+    reference: Reference | None = None,
+    disturbance: Disturbance | None = None,
+    plant: Puma560Constants | Puma560 | None = None,
+    *,
+    duration: float = 10.0,
+    control_dt: float = 1e-3,
+    substeps: int = 1,
+    batch: int = 1,
+    seed: int = 0,
+    runs: Sequence[int] | None = None,
+    uncertainty: Uncertainty | None = None,
+    record_every: int = 1,
+    engine_name: Literal["fast", "reference"] = "fast",
+    q_max: float = 1e3,
+    qd_max: float = 1e4,
+    info: dict[str, Any] | None = None,
+) -> Trajectory:
+    """Simulate a batch of closed-loop runs (spec §3).
+
+    Parameters
+    ----------
+    controller
+        A control law (e.g. :class:`ltsmc.controllers.SMC`) holding its nominal model.
+    reference
+        Default: the paper's step from 0 to 5 rad at 1 s on every joint.
+    disturbance
+        Default: none.  Held values are drawn per run from the run's own stream.
+    plant
+        The plant's constants (default: the controller's nominal model), or a
+        :class:`Puma560` holding one plant per run.
+    duration, control_dt
+        Simulated time and controller sample time (s); duration must be a multiple.
+    substeps
+        RK4 steps per control sample (h = control_dt / substeps).
+    batch, runs
+        Number of runs, or explicit run indices (overrides ``batch``).
+    seed
+        Root seed (integer >= 0).
+    uncertainty
+        How each run's plant constants differ from ``plant`` (default: not at all).
+    record_every
+        Keep every N-th sample (N = 1 keeps all).
+    engine_name
+        ``"fast"`` (compiled, default) or ``"reference"`` (numpy loop, same formulas).
+    q_max, qd_max
+        Divergence bounds on |q| (rad) and |qd| (rad/s).
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    SimulationError
+        When a run's state becomes non-finite or leaves the bounds; names run, time, joint.
+    """
+    reference = check_reference(reference if reference is not None else Step())
+    disturbance = disturbance if disturbance is not None else NoDisturbance()
+    uncertainty = uncertainty if uncertainty is not None else NoUncertainty()
+    control_dt = positive("simulation.control_dt", control_dt)
+    duration = positive("simulation.duration", duration)
+    substeps = positive_int("simulation.substeps", substeps)
+    record_every = positive_int("simulation.record", record_every)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError("simulation.seed", "must be an integer >= 0", seed)
+    if runs is None:
+        runs = range(positive_int("simulation.batch", batch))
+    runs_arr = np.asarray(list(runs), dtype=np.int64)
+    if runs_arr.ndim != 1 or runs_arr.size == 0 or (runs_arr < 0).any():
+        raise ParameterError("runs", "must be a non-empty list of integers >= 0", list(runs))
+    if engine_name not in ("fast", "reference"):
+        raise ParameterError("engine", 'must be "fast" or "reference"', engine_name)
+    n_runs = runs_arr.size
+
+    n = n_samples_for(duration, control_dt)
+    t_all = np.arange(n) * control_dt
+    R, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(t_all))
+    ratio = hold_ratio(disturbance.sample_time(control_dt), control_dt)
+    n_held = (n - 1) // ratio + 1
+
+    streams = [run_streams(int(seed), int(r)) for r in runs_arr]
+    noise = np.stack([disturbance.values(rd, n_held) for rd, _ in streams])
+
+    if isinstance(plant, Puma560) and plant.params.ndim == 2:
+        if not isinstance(uncertainty, NoUncertainty):
+            raise ParameterError("uncertainty", "cannot be combined with a batch of plants",
+                                 type(uncertainty).__name__, show_value=False)
+        if plant.params.shape[0] not in (1, n_runs):
+            raise ParameterError("plant", f"must hold 1 or {n_runs} plants",
+                                 plant.params.shape[0])
+        P = np.ascontiguousarray(plant.params)
+    else:
+        if isinstance(plant, Puma560):
+            base = plant.constants()
+        elif plant is None:
+            base = controller.model.constants()
+        else:
+            base = plant
+        if isinstance(uncertainty, NoUncertainty):
+            P = base.as_array()[None, :]
+        else:
+            P = np.stack([uncertainty.apply(base, ru).as_array() for _, ru in streams])
+
+    G = np.ascontiguousarray(controller.gains_vector()[None, :], dtype=np.float64)
+    ph = np.ascontiguousarray(controller.model.params, dtype=np.float64)
+    if ph.ndim != 1:
+        raise ParameterError("controller.model", "must hold a single nominal model",
+                             ph.shape)
+    st0 = np.ascontiguousarray(controller.initial_state(n_runs), dtype=np.float64)
+    q0 = np.zeros((n_runs, 3))
+    qd0 = np.zeros((n_runs, 3))
+
+    n_rec = (n - 1) // record_every + 1
+    Q, QD, TAU, D = (np.full((n_runs, n_rec, 3), np.nan) for _ in range(4))
+    DG = np.full((n_runs, n_rec, controller.diagnostics_size()), np.nan)
+    fail = np.full((n_runs, 2), -1, dtype=np.int64)
+    args = (G, ph, P, R, RD, RDD, noise, ratio, control_dt, substeps, record_every,
+            q0, qd0, st0, float(q_max), float(qd_max), Q, QD, TAU, D, DG, fail)
+    law_id = getattr(controller, "law_id", None)
+    if engine_name == "fast" and law_id is not None:
+        engine.run_fast(law_id, *args)
+        used = "fast"
+    else:
+        engine.run_reference(type(controller).law, *args)
+        used = "reference"
+
+    bad = np.flatnonzero(fail[:, 0] >= 0)
+    if bad.size:
+        b = int(bad[0])
+        k, j = int(fail[b, 0]), int(fail[b, 1])
+        raise SimulationError(
+            f"run {int(runs_arr[b])} diverged at t = {k * control_dt:.6g} s: joint {j + 1} "
+            f"left |q| <= {q_max:g} rad, |qd| <= {qd_max:g} rad/s or became non-finite"
+            + (f" ({bad.size} of {n_runs} runs failed)" if bad.size > 1 else ""))
+
+    rows = slice(None, None, record_every)
+    meta = {"controller": type(controller).__name__, "gains": controller.describe(),
+            "engine": used, "substeps": substeps, "record_every": record_every,
+            "duration": duration}
+    meta.update(info or {})
+    return Trajectory(
+        t=t_all[rows].copy(), q=Q, qd=QD, tau=TAU, d=D,
+        q_ref=np.broadcast_to(R[rows], Q.shape), qd_ref=np.broadcast_to(RD[rows], Q.shape),
+        diagnostics=controller.split_diagnostics(DG), seed=int(seed), runs=runs_arr,
+        plant_params=np.broadcast_to(P, (n_runs, P.shape[1])), control_dt=control_dt,
+        info=meta)
