@@ -1,0 +1,129 @@
+"""Command line: parse, call the library, print, set the exit status.
+
+Exit status: 0 success, 1 a simulation failed (diverged), 2 bad input (one line
+``error: <key>: <what is wrong> (got <value>)`` on stderr, never a traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from . import __version__
+from ._validation import ParameterError
+
+EXIT_BAD_INPUT = 2
+EXIT_FAILED = 1
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .experiments.outputs import write_run
+    from .experiments.scenario import load_scenario, resolve_scenario_arg
+
+    scenario = load_scenario(resolve_scenario_arg(args.scenario))
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    summary = write_run(scenario, out, engine_name=args.engine)
+    print(summary)
+    return 0
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from .experiments.scenario import shipped_scenario_path, shipped_scenarios
+
+    if args.action == "list":
+        for name in shipped_scenarios():
+            first = shipped_scenario_path(name).read_text().splitlines()[0]
+            note = first.lstrip("# ").strip() if first.startswith("#") else ""
+            print(f"{name:32s} {note}")
+        return 0
+    if not args.name:
+        raise ParameterError("name", "`ltsmc scenarios show` needs a scenario name",
+                             show_value=False)
+    sys.stdout.write(shipped_scenario_path(args.name).read_text())
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .experiments.reproduce import reproduce
+
+    reproduce(Path(args.out), quick=args.quick, progress=not args.quiet)
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench
+
+    result = run_bench(batch=args.batch, duration=args.duration,
+                       with_rtb=not args.no_rtb, progress=not args.json)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ltsmc",
+        description="Simulate, compare and tune sliding-mode controllers on the PUMA 560 "
+                    "(joints 1-3): reproduce the LTSMC paper, run scenarios, benchmark.")
+    p.add_argument("--version", action="version", version=f"ltsmc {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    r = sub.add_parser("run", help="run one scenario file",
+                       description="Run a scenario (a TOML file or a shipped scenario name) "
+                                   "and write trajectory.npz, scenario.resolved.toml and "
+                                   "metrics.json under --out.")
+    r.add_argument("scenario", help="path to a scenario .toml, or a shipped scenario name")
+    r.add_argument("--out", help="output folder (default: results/<scenario name>)")
+    r.add_argument("--engine", choices=("fast", "reference"), default="fast",
+                   help="compiled engine (default) or the numpy reference loop")
+    r.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser("scenarios", help="list or show the shipped scenarios")
+    s.add_argument("action", choices=("list", "show"))
+    s.add_argument("name", nargs="?", help="scenario name (for show)")
+    s.set_defaults(func=_cmd_scenarios)
+
+    rp = sub.add_parser("reproduce", help="run the paper's experiment and write the report",
+                        description="Run the paper's four scenarios and the sensitivity runs, "
+                                    "compute the metrics, draw figures 3-7 and write "
+                                    "report.md / report.html with claimed-vs-measured.")
+    rp.add_argument("--out", default="results", help="output folder (default: results)")
+    rp.add_argument("--quick", action="store_true", help="shorter runs (for tests)")
+    rp.add_argument("--quiet", action="store_true", help="no progress output")
+    rp.set_defaults(func=_cmd_reproduce)
+
+    b = sub.add_parser("bench", help="measure simulation speed against baselines")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.add_argument("--batch", type=int, default=1000, help="runs in the batch (default 1000)")
+    b.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
+    b.add_argument("--no-rtb", action="store_true", help="skip the roboticstoolbox baseline")
+    b.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return EXIT_BAD_INPUT
+    from .simulate import SimulationError
+
+    try:
+        return int(args.func(args))
+    except ParameterError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SimulationError as err:
+        print(f"error: simulation failed: {err}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""What ``ltsmc run`` writes: trajectory, resolved scenario, metrics (atomically)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..metrics import METRIC_FIELDS, StepMetrics, compute_metrics
+from ..trajectory import Trajectory, atomic_write_text
+from .scenario import Scenario
+
+__all__ = ["write_run", "run_metrics", "metrics_json", "dumps_json"]
+
+CHUNK = 64
+
+
+def _clean(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        return _clean(x.item())
+    return x
+
+
+def dumps_json(obj: Any) -> str:
+    """Strict JSON (NaN and infinity written as null)."""
+    return json.dumps(_clean(obj), indent=2, allow_nan=False) + "\n"
+
+
+def run_metrics(scenario: Scenario, engine_name: str = "fast") -> StepMetrics:
+    """Metrics of every run, simulated in chunks so that only one chunk's trajectories
+    are ever held in memory (``record = "metrics"``)."""
+    n = scenario.simulation.batch
+    parts = []
+    for start in range(0, n, CHUNK):
+        traj = scenario.run(runs=list(range(start, min(n, start + CHUNK))),
+                            engine_name=engine_name, record_every=1)
+        parts.append(compute_metrics(traj))
+    return StepMetrics(**{f: np.concatenate([getattr(p, f) for p in parts])
+                          for f in METRIC_FIELDS})
+
+
+def metrics_json(scenario: Scenario, m: StepMetrics, traj: Trajectory | None) -> dict:
+    """The ``metrics.json`` document of one scenario run."""
+    controller = scenario.resolved["controller"]["type"]
+    return {
+        "scenario": scenario.name,
+        "controller": controller,
+        "seed": scenario.simulation.seed,
+        "batch": scenario.simulation.batch,
+        "fields": list(METRIC_FIELDS),
+        "mean_over_runs": {k: v.tolist() for k, v in m.mean_over_runs().items()},
+        "records": m.records(scenario=scenario.name, controller=controller),
+    }
+
+
+def write_run(scenario: Scenario, out: Path, engine_name: str = "fast") -> str:
+    """Simulate ``scenario`` and write its files under ``out``; return a short summary."""
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "scenario.resolved.toml", scenario.to_toml())
+    traj = None
+    if scenario.simulation.record == "metrics":
+        m = run_metrics(scenario, engine_name)
+    else:
+        traj = scenario.run(engine_name=engine_name)
+        traj.save(out / "trajectory.npz")
+        m = compute_metrics(traj)
+    atomic_write_text(out / "metrics.json", dumps_json(metrics_json(scenario, m, traj)))
+    mean = m.mean_over_runs()
+    lines = [f"{scenario.name}: {scenario.simulation.batch} run(s), "
+             f"{scenario.simulation.duration:g} s at {scenario.simulation.control_dt:g} s "
+             f"({scenario.resolved['controller']['type']})",
+             f"{'joint':>5} {'final |e| [rad]':>16} {'RMS e [rad]':>12} {'overshoot %':>12}"
+             f" {'rise [s]':>9}"]
+    for j in range(3):
+        lines.append(f"{j + 1:>5} {mean['final_error'][j]:16.4g} {mean['rms_full'][j]:12.4g}"
+                     f" {mean['overshoot_pct'][j]:12.3g} {mean['rise_time'][j]:9.3g}")
+    lines.append(f"wrote {out}/")
+    return "\n".join(lines)

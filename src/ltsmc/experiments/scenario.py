@@ -1,0 +1,339 @@
+"""Scenario files (TOML, ``scenario-format.md``) -> validated objects.
+
+A scenario is parsed once, at the edge: every key is checked (unknown keys are errors),
+every default is filled in, and the result holds ready objects (controller, reference,
+disturbance, plant, uncertainty) plus the fully resolved table that ``ltsmc run`` writes
+back as ``scenario.resolved.toml``.  Errors are :class:`ParameterError` with the dotted
+key, e.g. ``controller.phi: must be > 0 (got -0.1)``.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+import tomli_w
+
+from .._validation import ParameterError, choice, finite, positive, positive_int
+from ..controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, Controller, SuperTwisting
+from ..disturbances import BandLimitedWhiteNoise, Disturbance, NoDisturbance, hold_ratio
+from ..models import Puma560, Puma560Constants
+from ..references import Quintic, Reference, Sine, Step
+from ..simulate import n_samples_for, simulate
+from ..trajectory import Trajectory
+from ..uncertainty import NoUncertainty, Scale, Tolerance, Uncertainty, no_payload
+
+__all__ = ["Scenario", "Simulation", "load_scenario", "parse_scenario", "shipped_scenarios",
+           "shipped_scenario_path", "resolve_scenario_arg"]
+
+CONTROLLERS: dict[str, type[Controller]] = {
+    "smc": SMC, "ltsmc": LTSMC, "computed-torque": ComputedTorque,
+    "super-twisting": SuperTwisting, "adaptive-smc": AdaptiveSMC,
+}
+# dataclass fields that are not scenario keys (set from elsewhere)
+_HIDDEN_FIELDS = {"model", "step_size"}
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """The ``[simulation]`` table."""
+
+    duration: float = 10.0
+    control_dt: float = 0.001
+    substeps: int = 1
+    batch: int = 1
+    seed: int = 0
+    record: str = "full"
+
+    @property
+    def record_every(self) -> int:
+        """Row stride for ``record = "every:N"`` (1 for "full" and "metrics")."""
+        return int(self.record.split(":")[1]) if self.record.startswith("every:") else 1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: ready objects plus the resolved table."""
+
+    name: str
+    simulation: Simulation
+    plant: Puma560Constants
+    reference: Reference
+    controller: Controller
+    disturbance: Disturbance
+    uncertainty: Uncertainty
+    resolved: dict[str, Any]
+
+    def run(self, runs: list[int] | None = None, engine_name: str = "fast",
+            record_every: int | None = None) -> Trajectory:
+        """Simulate this scenario (all ``batch`` runs unless ``runs`` is given)."""
+        s = self.simulation
+        return simulate(
+            self.controller, self.reference, self.disturbance, self.plant,
+            duration=s.duration, control_dt=s.control_dt, substeps=s.substeps,
+            batch=s.batch, seed=s.seed, runs=runs, uncertainty=self.uncertainty,
+            record_every=s.record_every if record_every is None else record_every,
+            engine_name=engine_name,  # type: ignore[arg-type]
+            info={"scenario": self.resolved, "scenario_name": self.name})
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(self.resolved)
+
+    def replace(self, changes: dict[str, Any]) -> "Scenario":
+        """A new, re-validated scenario with dotted keys replaced.
+
+        ``{"controller.K": 20}`` sets one key; setting a section's ``type`` resets that
+        section to its defaults first; setting one of ``disturbance.rms`` /
+        ``disturbance.noise_power`` drops the other.
+        """
+        table = copy.deepcopy(self.resolved)
+        exclusive = {"rms": "noise_power", "noise_power": "rms"}
+        for key, value in changes.items():
+            *path, last = key.split(".")
+            node = table
+            for part in path:
+                node = node.setdefault(part, {})
+            if last == "type" and path:
+                keep = {"model"} if path == ["controller"] else set()
+                for k in [k for k in node if k not in keep]:
+                    del node[k]
+            if path == ["disturbance"] and last in exclusive:
+                node.pop(exclusive[last], None)
+            node[last] = value
+        return parse_scenario(table)
+
+
+# ----------------------------------------------------------------------------- helpers
+def _table(d: dict, key: str, where: str) -> dict:
+    v = d.get(key, {})
+    if not isinstance(v, dict):
+        raise ParameterError(f"{where}{key}", "must be a table", v)
+    return v
+
+
+def _check_keys(section: str, table: dict, allowed: set[str]) -> None:
+    for k in table:
+        if k not in allowed:
+            opts = ", ".join(sorted(allowed))
+            raise ParameterError(f"{section}.{k}", f"unknown key (allowed: {opts})", table[k],
+                                 show_value=False)
+
+
+def _build(section: str, cls: Callable, kwargs: dict) -> Any:
+    try:
+        return cls(**kwargs)
+    except ParameterError as err:
+        raise err.prefixed(section) from None
+
+
+def _plain(v: Any) -> Any:
+    return list(v) if isinstance(v, tuple) else v
+
+
+def _dataclass_table(obj: Any, skip: set[str] = frozenset()) -> dict[str, Any]:
+    out = {}
+    for f in fields(obj):
+        if f.name in skip:
+            continue
+        v = getattr(obj, f.name)
+        if v is not None:
+            out[f.name] = _plain(v)
+    return out
+
+
+def _constants(section: str, table: dict) -> tuple[Puma560Constants, dict]:
+    _check_keys(section, table, {"model", "constants", "overrides"} if section == "robot"
+                else {"constants", "overrides"})
+    if section == "robot":
+        choice("robot.model", table.get("model", "puma560"), ("puma560",))
+    name = table.get("constants", "published")
+    try:
+        base = Puma560Constants.named(name)
+    except ParameterError as err:
+        raise err.prefixed(section) from None
+    overrides = table.get("overrides", {})
+    if not isinstance(overrides, dict):
+        raise ParameterError(f"{section}.overrides", "must be a table of constants", overrides)
+    clean = {k: finite(f"{section}.overrides.{k}", v) for k, v in overrides.items()}
+    try:
+        consts = base.with_overrides(**clean)
+    except ParameterError as err:
+        raise err.prefixed(section) from None
+    resolved = {"constants": name}
+    if section == "robot":
+        resolved = {"model": "puma560", **resolved}
+    if clean:
+        resolved["overrides"] = clean
+    return consts, resolved
+
+
+# ----------------------------------------------------------------------------- sections
+def _simulation(t: dict) -> Simulation:
+    _check_keys("simulation", t, {f.name for f in fields(Simulation)})
+    d = Simulation()
+    duration = positive("simulation.duration", t.get("duration", d.duration))
+    dt = positive("simulation.control_dt", t.get("control_dt", d.control_dt))
+    n_samples_for(duration, dt)
+    substeps = positive_int("simulation.substeps", t.get("substeps", d.substeps))
+    batch = positive_int("simulation.batch", t.get("batch", d.batch))
+    seed = positive_int("simulation.seed", t.get("seed", d.seed), minimum=0)
+    record = t.get("record", d.record)
+    if not isinstance(record, str) or not (
+            record in ("full", "metrics") or (record.startswith("every:")
+                                              and record[6:].isdigit() and int(record[6:]) >= 1)):
+        raise ParameterError("simulation.record", 'must be "full", "every:N" (N >= 1) or '
+                             '"metrics"', record)
+    return Simulation(duration, dt, substeps, batch, seed, record)
+
+
+_REFERENCES: dict[str, tuple[type, dict[str, str]]] = {
+    "step": (Step, {"initial": "initial", "final": "final", "time": "time"}),
+    "quintic": (Quintic, {"initial": "initial", "final": "final", "time": "time",
+                          "duration": "duration"}),
+    "sine": (Sine, {"offset": "offset", "amplitude": "amplitude_", "frequency": "frequency",
+                    "phase": "phase"}),
+}
+
+
+def _reference(t: dict) -> tuple[Reference, dict]:
+    kind = choice("reference.type", t.get("type", "step"), tuple(_REFERENCES))
+    cls, keymap = _REFERENCES[kind]
+    _check_keys("reference", t, {"type", *keymap})
+    ref = _build("reference", cls, {keymap[k]: v for k, v in t.items() if k != "type"})
+    resolved = {"type": kind}
+    resolved.update({k: _plain(getattr(ref, attr)) for k, attr in keymap.items()})
+    return ref, resolved
+
+
+def _controller(t: dict, reference: Reference, plant: Puma560Constants
+                ) -> tuple[Controller, dict]:
+    kind = choice("controller.type", t.get("type", "smc"), tuple(CONTROLLERS))
+    cls = CONTROLLERS[kind]
+    keys = {f.name for f in fields(cls)} - _HIDDEN_FIELDS
+    _check_keys("controller", t, {"type", "model", *keys})
+    model_table = _table(t, "model", "controller.")
+    if model_table:
+        nominal, model_resolved = _constants("controller.model", model_table)
+    else:  # default: the controller's model is the plant's
+        nominal, model_resolved = plant, None
+    kwargs = {k: v for k, v in t.items() if k not in ("type", "model")}
+    if kind == "ltsmc":
+        kwargs["step_size"] = [max(a, 1e-12) for a in reference.amplitude.tolist()]
+    ctrl = _build("controller", cls, {**kwargs, "model": Puma560(nominal)})
+    resolved = {"type": kind, **_dataclass_table(ctrl, _HIDDEN_FIELDS)}
+    if model_resolved is not None:
+        resolved["model"] = model_resolved
+    return ctrl, resolved
+
+
+def _disturbance(t: dict, dt: float) -> tuple[Disturbance, dict]:
+    kind = choice("disturbance.type", t.get("type", "none"),
+                  ("none", "band-limited-white-noise"))
+    if kind == "none":
+        _check_keys("disturbance", t, {"type"})
+        return NoDisturbance(), {"type": "none"}
+    _check_keys("disturbance", t, {"type", "rms", "noise_power", "sample_time"})
+    if "rms" in t and "noise_power" in t:
+        raise ParameterError("disturbance.noise_power", "give rms or noise_power, not both",
+                             t["noise_power"])
+    kw = {"hold": t.get("sample_time", 0.1)}
+    for key in ("rms", "noise_power"):
+        if key in t:
+            kw[key] = finite(f"disturbance.{key}", t[key])
+    dist = _build("disturbance", BandLimitedWhiteNoise, kw)
+    hold_ratio(dist.hold, dt)
+    resolved = {"type": kind, "sample_time": dist.hold}
+    if "noise_power" in t:
+        resolved["noise_power"] = dist.noise_power
+    else:
+        resolved["rms"] = dist.rms
+    return dist, resolved
+
+
+def _uncertainty(t: dict) -> tuple[Uncertainty, dict]:
+    kind = choice("uncertainty.type", t.get("type", "none"), ("none", "tolerance", "scale"))
+    _check_keys("uncertainty", t, {"type", "factor", "payload"} if kind != "none"
+                else {"type", "payload"})
+    payload = finite("uncertainty.payload", t.get("payload", 0.0))
+    try:
+        no_payload(payload)
+    except ParameterError as err:
+        raise err.prefixed("uncertainty") from None
+    if kind == "none":
+        return NoUncertainty(), {"type": "none"}
+    cls = Tolerance if kind == "tolerance" else Scale
+    unc = _build("uncertainty", cls, {"factor": t.get("factor", 1.0)})
+    return unc, {"type": kind, "factor": unc.factor}
+
+
+def parse_scenario(data: dict[str, Any]) -> Scenario:
+    """Validate a scenario table (as read from TOML) and build its objects."""
+    if not isinstance(data, dict):
+        raise ParameterError("scenario", "must be a table", data, show_value=False)
+    _check_keys("scenario", data, {"name", "simulation", "robot", "reference", "controller",
+                                   "disturbance", "uncertainty"})
+    name = data.get("name", "scenario")
+    if not isinstance(name, str) or not name.strip():
+        raise ParameterError("name", "must be a non-empty string", name)
+    sim = _simulation(_table(data, "simulation", ""))
+    plant, robot_resolved = _constants("robot", _table(data, "robot", ""))
+    reference, ref_resolved = _reference(_table(data, "reference", ""))
+    ctrl, ctrl_resolved = _controller(_table(data, "controller", ""), reference, plant)
+    dist, dist_resolved = _disturbance(_table(data, "disturbance", ""), sim.control_dt)
+    unc, unc_resolved = _uncertainty(_table(data, "uncertainty", ""))
+    resolved = {
+        "name": name,
+        "simulation": _dataclass_table(sim),
+        "robot": robot_resolved,
+        "reference": ref_resolved,
+        "controller": ctrl_resolved,
+        "disturbance": dist_resolved,
+        "uncertainty": unc_resolved,
+    }
+    return Scenario(name, sim, plant, reference, ctrl, dist, unc, resolved)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ParameterError("scenario", f"cannot read file {str(path)!r}: {err.strerror}",
+                             show_value=False) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError("toml", f"{path.name} is not valid TOML: {err}",
+                             show_value=False) from None
+    return parse_scenario(data)
+
+
+# ----------------------------------------------------------------------------- shipped
+def _scenario_dir():
+    return resources.files("ltsmc.experiments") / "scenarios"
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios that ship with the package."""
+    return sorted(p.name[:-5] for p in _scenario_dir().iterdir() if p.name.endswith(".toml"))
+
+
+def shipped_scenario_path(name: str) -> Path:
+    path = Path(str(_scenario_dir() / f"{name}.toml"))
+    if not path.is_file():
+        raise ParameterError("scenario", "no shipped scenario of that name (see `ltsmc "
+                             "scenarios list`)", name)
+    return path
+
+
+def resolve_scenario_arg(arg: str) -> Path:
+    """A path to a scenario file, or the name of a shipped one."""
+    p = Path(arg)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    return shipped_scenario_path(arg)

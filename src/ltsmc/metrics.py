@@ -1,0 +1,218 @@
+"""Step-response, error, chattering and reaching metrics (spec §5), batch-aware.
+
+Every metric is computed per run and joint on the response *after the step*: the step
+time of a joint is the first recorded time at which its reference differs from its
+initial value, and times are measured from it.  Definitions:
+
+* ``rise_time``: from 10 % to 90 % of the step, each crossing linearly interpolated
+  between samples (NaN if the response never reaches 90 %).
+* ``overshoot_pct``: ``100 max(0, max(sgn (q - q_f))) / |q_f - q_0|`` with
+  ``sgn = sign(q_f - q_0)``.
+* ``settling_time``: time of the first sample after the last sample outside the 2 % band
+  ``|q - q_f| >= 0.02 |q_f - q_0|`` (python-control's convention; 0 if never outside, NaN
+  if still outside at the end).
+* ``steady_state_error`` / ``rms_ss``: mean |e| / RMS e over the last 1 s
+  (samples with ``t >= t_end - 1 s``); ``final_error`` = |e(t_end)|;
+  ``rms_full``: RMS e over the whole post-step window.
+* Chattering, on the controller's torque (never on tau + d), post-step window:
+  ``tv_per_s`` = sum |d tau| / window length; ``hf_power`` = mean-square content of tau
+  above 10 Hz (periodogram, mean removed); ``switch_rate`` = sign changes of S per second.
+* ``effort_rms``: RMS controller torque over the post-step window.
+* ``reaching_time``: first time |S| <= phi (boundary-layer laws) or S changes sign
+  (sign switching); ``reaching_bound`` = |S(t_step)| / eta(t_step) with eta the guaranteed
+  reaching rate the controller records (K / M^_ii in torque units).
+
+Quantities that do not exist (a joint that never rises, a law without S) are NaN.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import periodogram
+
+from .trajectory import Trajectory
+
+__all__ = ["StepMetrics", "compute_metrics", "rise_time", "overshoot_pct", "settling_time",
+           "total_variation_rate", "high_frequency_power", "sign_change_rate", "METRIC_FIELDS"]
+
+Array = NDArray[np.float64]
+HF_CUTOFF_HZ = 10.0
+SETTLING_BAND = 0.02
+LAST_WINDOW_S = 1.0
+
+
+# --------------------------------------------------------------------- 1-D definitions
+def _first_crossing(t: Array, y: Array, level: float) -> float:
+    """Interpolated first time y reaches ``level`` from below (y, level already signed)."""
+    idx = np.flatnonzero(y >= level)
+    if idx.size == 0:
+        return np.nan
+    k = int(idx[0])
+    if k == 0 or y[k] == level:
+        return float(t[k])
+    y0, y1 = y[k - 1], y[k]
+    return float(t[k - 1] + (level - y0) * (t[k] - t[k - 1]) / (y1 - y0))
+
+
+def rise_time(t: Array, y: Array, y0: float, yf: float, lo: float = 0.1, hi: float = 0.9
+              ) -> float:
+    """10-90 % rise time of ``y`` stepping from ``y0`` to ``yf`` (interpolated)."""
+    dy = yf - y0
+    if dy == 0:
+        return np.nan
+    z = (y - y0) / dy
+    return _first_crossing(t, z, hi) - _first_crossing(t, z, lo)
+
+
+def overshoot_pct(y: Array, y0: float, yf: float) -> float:
+    """Percent overshoot beyond ``yf`` relative to the step size."""
+    dy = yf - y0
+    if dy == 0:
+        return np.nan
+    return float(100.0 * max(0.0, float(np.max(np.sign(dy) * (y - yf)))) / abs(dy))
+
+
+def settling_time(t: Array, y: Array, y0: float, yf: float, band: float = SETTLING_BAND
+                  ) -> float:
+    """Time of the first sample after the last one outside the ``band`` (fraction of step)."""
+    dy = yf - y0
+    if dy == 0:
+        return np.nan
+    outside = np.flatnonzero(np.abs(y - yf) >= band * abs(dy))
+    if outside.size == 0:
+        return float(t[0])
+    k = int(outside[-1]) + 1
+    return float(t[k]) if k < t.size else np.nan
+
+
+def total_variation_rate(t: Array, u: Array) -> float:
+    """``sum |diff u| / (t[-1] - t[0])``."""
+    span = t[-1] - t[0]
+    return float(np.sum(np.abs(np.diff(u))) / span) if span > 0 else np.nan
+
+
+def high_frequency_power(t: Array, u: Array, cutoff: float = HF_CUTOFF_HZ) -> float:
+    """Mean-square content of ``u`` above ``cutoff`` Hz (one-sided periodogram, mean removed).
+
+    By Parseval, summing the periodogram over all frequencies gives the variance of u.
+    """
+    if t.size < 4:
+        return np.nan
+    fs = 1.0 / (t[1] - t[0])
+    f, pxx = periodogram(u, fs=fs, detrend="constant", scaling="density")
+    return float(np.sum(pxx[f > cutoff]) * (f[1] - f[0]))
+
+
+def sign_change_rate(t: Array, s: Array) -> float:
+    """Strict sign changes of ``s`` per second."""
+    span = t[-1] - t[0]
+    if span <= 0:
+        return np.nan
+    sg = np.sign(s)
+    sg = sg[sg != 0]
+    return float(np.count_nonzero(sg[1:] != sg[:-1]) / span)
+
+
+def _reaching_time(t: Array, s: Array, phi: float | None) -> float:
+    if phi is not None:
+        idx = np.flatnonzero(np.abs(s) <= phi)
+        return float(t[idx[0]]) if idx.size else np.nan
+    sg = np.sign(s)
+    idx = np.flatnonzero((sg[1:] != sg[:-1]) | (sg[1:] == 0))
+    return float(t[idx[0] + 1]) if idx.size else np.nan
+
+
+# ------------------------------------------------------------------------ dataclass
+@dataclass
+class StepMetrics:
+    """Metrics of a batch, each field an array of shape ``(B, 3)`` (run, joint)."""
+
+    rise_time: Array
+    overshoot_pct: Array
+    settling_time: Array
+    steady_state_error: Array
+    final_error: Array
+    rms_full: Array
+    rms_ss: Array
+    tv_per_s: Array
+    hf_power: Array
+    switch_rate: Array
+    effort_rms: Array
+    reaching_time: Array
+    reaching_bound: Array
+
+    def records(self, **extra: Any) -> list[dict[str, Any]]:
+        """One flat record per (run, joint), with ``extra`` keys first."""
+        out = []
+        n_runs = self.rise_time.shape[0]
+        for b in range(n_runs):
+            for j in range(3):
+                rec = dict(extra)
+                rec.update({"run": b, "joint": j + 1})
+                rec.update({f.name: float(getattr(self, f.name)[b, j]) for f in fields(self)})
+                out.append(rec)
+        return out
+
+    def mean_over_runs(self) -> dict[str, Array]:
+        """Per-joint mean over runs of each metric (NaN runs ignored; all-NaN stays NaN)."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return {f.name: np.nanmean(getattr(self, f.name), axis=0) for f in fields(self)}
+
+
+METRIC_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(StepMetrics))
+
+
+def _boundary_layer(info: dict) -> tuple[float, ...] | None:
+    gains = info.get("gains", {})
+    if info.get("controller") == "AdaptiveSMC":
+        return tuple(gains["phi"])
+    if gains.get("switching") in ("sat", "tanh"):
+        return tuple(gains["phi"])
+    return None
+
+
+def compute_metrics(traj: Trajectory) -> StepMetrics:
+    """All metrics of a recorded batch (see module docstring for definitions)."""
+    t = traj.t
+    n_runs = traj.batch
+    out = {name: np.full((n_runs, 3), np.nan) for name in METRIC_FIELDS}
+    e = traj.q_ref - traj.q
+    s_all = traj.diagnostics.get("S")
+    eta_all = traj.diagnostics.get("eta")
+    phi = _boundary_layer(traj.info)
+    last = t >= t[-1] - LAST_WINDOW_S - 1e-9 * traj.control_dt
+    for j in range(3):
+        ref = traj.q_ref[0, :, j]
+        moved = np.flatnonzero(ref != ref[0])
+        k0 = int(moved[0]) if moved.size else 0
+        y0, yf = float(ref[0]), float(ref[-1])
+        tw = t[k0:] - t[k0]
+        for b in range(n_runs):
+            y = traj.q[b, k0:, j]
+            if moved.size:
+                out["rise_time"][b, j] = rise_time(tw, y, y0, yf)
+                out["overshoot_pct"][b, j] = overshoot_pct(y, y0, yf)
+                out["settling_time"][b, j] = settling_time(tw, y, y0, yf)
+            ew = e[b, k0:, j]
+            out["steady_state_error"][b, j] = np.mean(np.abs(e[b, last, j]))
+            out["final_error"][b, j] = abs(e[b, -1, j])
+            out["rms_full"][b, j] = np.sqrt(np.mean(ew**2))
+            out["rms_ss"][b, j] = np.sqrt(np.mean(e[b, last, j] ** 2))
+            u = traj.tau[b, k0:, j]
+            out["tv_per_s"][b, j] = total_variation_rate(tw, u)
+            out["hf_power"][b, j] = high_frequency_power(tw, u)
+            out["effort_rms"][b, j] = np.sqrt(np.mean(u**2))
+            if s_all is not None:
+                s = s_all[b, k0:, j]
+                out["switch_rate"][b, j] = sign_change_rate(tw, s)
+                out["reaching_time"][b, j] = _reaching_time(tw, s, None if phi is None
+                                                            else phi[j])
+                if eta_all is not None:
+                    out["reaching_bound"][b, j] = abs(s[0]) / eta_all[b, k0, j]
+    return StepMetrics(**out)
