@@ -1,0 +1,127 @@
+"""Scenario files and the command line: bad input exits 2 with one line naming the key."""
+
+import json
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ltsmc.cli import main
+from ltsmc.experiments import load_scenario, parse_scenario, shipped_scenarios
+from ltsmc.trajectory import Trajectory
+
+BAD = [
+    ("[controller]\nphi = -0.1\n", "controller.phi: must be > 0 (got -0.1)"),
+    ("[controller]\nlam = [1.0, 2.0]\n", "controller.lam"),
+    ("[controller]\nlam = [1.0, nan, 2.0]\n", "controller.lam"),
+    ("[controller]\nK = inf\n", "controller.K"),
+    ("[controller]\nswitching = \"sgn\"\n", "controller.switching"),
+    ("[controller]\ntype = \"pid\"\n", "controller.type"),
+    ("[controller]\ntype = \"smc\"\nK_alpha = 0.5\n", "controller.K_alpha: unknown key"),
+    ("[controller]\ntype = \"ltsmc\"\nalpha_bounds = [1.0, 0.5]\n", "controller.alpha_bounds"),
+    ("[controller]\ntype = \"ltsmc\"\nalpha_law = \"recursive\"\n", "controller.alpha_law"),
+    ("[controller]\ntype = \"ltsmc\"\nK_alpha = 0\n", "controller.K_alpha: must be > 0"),
+    ("[controller]\nKD = 1.0\n", "controller.KD: unknown key"),
+    ("[controller]\ngain_units = \"Nm\"\n", "controller.gain_units"),
+    ("[controller.model]\nconstants = \"other\"\n", "controller.model.constants"),
+    ("[simulation]\nsubsteps = 2.5\n", "simulation.substeps"),
+    ("[simulation]\nbatch = 0\n", "simulation.batch"),
+    ("[simulation]\nseed = -3\n", "simulation.seed"),
+    ("[simulation]\nduration = 0.0\n", "simulation.duration"),
+    ("[simulation]\nrecord = \"every:0\"\n", "simulation.record"),
+    ("[simulation]\ncontrol_dt = 0.003\n", "simulation.duration"),
+    ("[simulation]\ndurtion = 3.0\n", "simulation.durtion: unknown key"),
+    ("[disturbance]\ntype = \"band-limited-white-noise\"\nrms = 2.0\nnoise_power = 0.4\n",
+     "disturbance.noise_power: give rms or noise_power, not both"),
+    ("[disturbance]\ntype = \"band-limited-white-noise\"\nsample_time = 0.0015\n",
+     "disturbance.sample_time: must be a positive multiple"),
+    ("[disturbance]\ntype = \"band-limited-white-noise\"\nrms = -1.0\n", "disturbance.rms"),
+    ("[disturbance]\ntype = \"pink\"\n", "disturbance.type"),
+    ("[reference]\ntype = \"step\"\nfinal = [1, 2, 3, 4]\n", "reference.final"),
+    ("[reference]\ntype = \"quintic\"\nduration = -1\n", "reference.duration"),
+    ("[robot]\nconstants = \"published\"\noverrides = { I99 = 1.0 }\n", "robot.overrides.I99"),
+    ("[robot]\nmodel = \"kuka\"\n", "robot.model"),
+    ("[uncertainty]\ntype = \"tolerance\"\nfactor = -1\n", "uncertainty.factor"),
+    ("[uncertainty]\ntype = \"gaussian\"\n", "uncertainty.type"),
+    ("[uncertainty]\npayload = 2.0\n", "uncertainty.payload"),
+    ("colour = \"red\"\n", "scenario.colour: unknown key"),
+    ("[controller\nphi = 1\n", "toml:"),
+]
+
+
+@pytest.mark.parametrize("text, expected", BAD, ids=[b[1].split(":")[0] for b in BAD])
+def test_bad_scenarios_exit_2_with_one_line(tmp_path, capsys, text, expected):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code = main(["run", str(path), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error: ")
+    assert expected in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out" / "trajectory.npz").exists()
+
+
+def test_missing_file_is_a_clear_error(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.toml")]) == 2
+    assert "cannot read file" in capsys.readouterr().err
+
+
+def test_run_writes_outputs_and_resolved_scenario_round_trips(tmp_path, capsys):
+    scen = tmp_path / "s.toml"
+    scen.write_text('name = "t"\n[simulation]\nduration = 1.5\nbatch = 2\n'
+                    '[disturbance]\ntype = "band-limited-white-noise"\nnoise_power = 0.4\n')
+    assert main(["run", str(scen), "--out", str(tmp_path / "o")]) == 0
+    assert "wrote" in capsys.readouterr().out
+    out = tmp_path / "o"
+    tr = Trajectory.load(out / "trajectory.npz")
+    assert tr.q.shape == (2, 1501, 3) and "S" in tr.diagnostics
+    resolved = tomllib.loads((out / "scenario.resolved.toml").read_text())
+    assert resolved["controller"]["phi"] == [0.1, 0.1, 0.1]
+    assert resolved["disturbance"]["noise_power"] == pytest.approx(0.4)
+    again = parse_scenario(resolved).run()
+    np.testing.assert_array_equal(again.q, tr.q)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert len(metrics["records"]) == 6 and "rms_full" in metrics["records"][0]
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_shipped_scenarios_are_valid_and_listed(capsys):
+    names = shipped_scenarios()
+    assert {"paper-smc", "paper-ltsmc", "paper-smc-noise", "paper-ltsmc-noise"} <= set(names)
+    assert main(["scenarios", "list"]) == 0
+    assert "paper-ltsmc-noise" in capsys.readouterr().out
+    assert main(["scenarios", "show", "paper-smc"]) == 0
+    text = capsys.readouterr().out
+    assert parse_scenario(tomllib.loads(text)).controller.K == (10.0, 10.0, 10.0)
+    assert main(["scenarios", "show", "nope"]) == 2
+
+
+def test_scenario_replace_revalidates():
+    s = load_scenario(Path(__file__).parent / ".." / "src/ltsmc/experiments/scenarios/paper-ltsmc.toml")
+    t = s.replace({"controller.K_alpha": 10.0, "simulation.duration": 2.0})
+    assert t.controller.K_alpha == 10.0 and t.simulation.duration == 2.0
+    u = s.replace({"controller.type": "smc"})
+    assert u.controller.switching == "sat"  # type change resets the section to defaults
+
+
+def test_console_script_help_and_version():
+    for args in (["--help"], ["run", "--help"], ["--version"], ["reproduce", "--help"]):
+        res = subprocess.run([sys.executable, "-m", "ltsmc.cli", *args], capture_output=True,
+                             text=True, check=False)
+        assert res.returncode == 0, res.stderr
+        assert res.stdout.strip()
+
+
+def test_readme_quick_start_matches_ci():
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    block = readme.split("## Quick start", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    lines = [ln for ln in block.strip().splitlines() if ln.strip() and not ln.startswith("#")]
+    assert len(lines) == 2
+    assert "ltsmc" in lines[0] and "pytest" in lines[1]
+    ci = (root / ".ci" / "run").read_text()
+    assert "README.md" in ci  # CI reads line 2 from the README itself

@@ -1,0 +1,196 @@
+"""The sampled-data simulator: integrator order, energy, determinism, batching, noise."""
+
+import numpy as np
+import pytest
+
+from ltsmc import engine
+from ltsmc.controllers import SMC, LTSMC, AdaptiveSMC, ComputedTorque, SuperTwisting
+from ltsmc.disturbances import BandLimitedWhiteNoise, hold_ratio
+from ltsmc.models import Puma560, Puma560Constants
+from ltsmc.references import Quintic, Sine, Step
+from ltsmc.simulate import SimulationError, run_streams, simulate
+from ltsmc.uncertainty import Tolerance
+from ltsmc._validation import ParameterError
+
+P = Puma560().params
+NOISE = BandLimitedWhiteNoise(rms=2.0, hold=0.1)
+
+
+def free_motion(h: float, t_end: float, q0=(0.2, -0.4, 0.9), qd0=(1.0, -0.5, 0.8),
+                tau=(0.0, 0.0, 0.0)):
+    """Integrate the unforced (or constant-torque) arm with the engine's RK4."""
+    q, qd = np.array(q0, float), np.array(qd0, float)
+    n = round(t_end / h)
+    hist = [np.concatenate([q, qd])]
+    for _ in range(n):
+        engine.integrate(P, q, qd, *tau, h, 1)
+        hist.append(np.concatenate([q, qd]))
+    return np.array(hist)
+
+
+def test_rk4_convergence_order_is_four():
+    t_end = 0.5
+    ref = free_motion(1e-4, t_end)[-1]
+    hs = np.array([0.02, 0.01, 0.005, 0.0025])
+    err = [np.abs(free_motion(h, t_end)[-1] - ref).max() for h in hs]
+    slope = np.polyfit(np.log(hs), np.log(err), 1)[0]
+    assert 3.8 < slope < 4.2, (slope, err)
+
+
+def test_unforced_motion_conserves_energy():
+    model = Puma560()
+    x = free_motion(1e-3, 3.0)
+    E = model.energy(x[:, :3], x[:, 3:])
+    drift = np.abs(E - E[0]).max()
+    # measured: ~1e-10 J over 3 s at h = 1 ms, against an energy swing of tens of J
+    assert drift < 1e-8
+    assert np.ptp(model.kinetic_energy(x[:, :3], x[:, 3:])) > 1.0  # the arm really moves
+
+
+def test_work_energy_balance_with_torque():
+    """dE/dt = qd . tau: the energy gained equals the work of a constant torque."""
+    model = Puma560()
+    tau = np.array([3.0, -20.0, 4.0])
+    h = 1e-4
+    x = free_motion(h, 1.0, tau=tuple(tau))
+    E = model.energy(x[:, :3], x[:, 3:])
+    power = x[:, 3:] @ tau
+    work = np.concatenate([[0.0], np.cumsum(0.5 * h * (power[1:] + power[:-1]))])
+    assert np.abs(E - E[0]).max() > 1.0
+    np.testing.assert_allclose(E - E[0], work, atol=1e-6)
+
+
+def test_substeps_converge_on_paper_scenario():
+    a = simulate(SMC(), duration=3.0, substeps=1)
+    b = simulate(SMC(), duration=3.0, substeps=10)
+    diff = np.abs(a.q - b.q).max()
+    assert diff < 1e-10  # spec §3: about 5e-13 rad over 3 s
+    assert np.abs(a.q).max() > 0.5
+
+
+def test_time_grid_and_record_layout():
+    tr = simulate(SMC(), duration=0.5, control_dt=0.001, record_every=10)
+    np.testing.assert_array_equal(tr.t, np.arange(0, 501, 10) * 0.001)
+    assert tr.q.shape == (1, 51, 3) and tr.diagnostics["S"].shape == (1, 51, 3)
+    assert tr.diagnostics["V"].shape == (1, 51)
+    np.testing.assert_array_equal(tr.q[0, 0], 0.0)
+
+
+def test_row_k_holds_state_and_the_torque_applied_after_it():
+    """Row 0 is the initial state and the torque computed from it; integrating that torque
+    over one sample gives row 1."""
+    tr = simulate(SMC(), duration=0.01, disturbance=NOISE, seed=3)
+    q, qd = tr.q[0, 0].copy(), tr.qd[0, 0].copy()
+    u = tr.tau[0, 0] + tr.d[0, 0]
+    engine.integrate(P, q, qd, *u, 0.001, 1)
+    np.testing.assert_array_equal(q, tr.q[0, 1])
+    tau0 = SMC().step(np.zeros(3), tr.q[0, 0], tr.qd[0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], 1e-3)
+    np.testing.assert_array_equal(tau0.tau[0], tr.tau[0, 0])
+
+
+CONTROLLERS = [SMC(), SMC(switching="sign", surface="pid"), LTSMC(),
+               LTSMC(alpha_law="normalized", integral="sum", gain_units="acceleration"),
+               ComputedTorque(), SuperTwisting(), AdaptiveSMC()]
+
+
+@pytest.mark.parametrize("ctrl", CONTROLLERS, ids=lambda c: type(c).__name__)
+def test_fast_engine_equals_reference_engine(ctrl):
+    kw = dict(duration=1.5, disturbance=NOISE, batch=3, seed=7, uncertainty=Tolerance())
+    fast = simulate(ctrl, engine_name="fast", **kw)
+    ref = simulate(ctrl, engine_name="reference", **kw)
+    assert fast.info["engine"] == "fast" and ref.info["engine"] == "reference"
+    for name in ("q", "qd", "tau", "d"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=0, atol=1e-12)
+    for k in fast.diagnostics:
+        np.testing.assert_allclose(fast.diagnostics[k], ref.diagnostics[k], rtol=0, atol=1e-12)
+
+
+def test_determinism_and_batch_equals_single_runs():
+    kw = dict(duration=2.0, disturbance=NOISE, seed=11, uncertainty=Tolerance())
+    a = simulate(LTSMC(), batch=4, **kw)
+    b = simulate(LTSMC(), batch=4, **kw)
+    np.testing.assert_array_equal(a.q, b.q)
+    for i in range(4):
+        one = simulate(LTSMC(), runs=[i], **kw)
+        np.testing.assert_array_equal(one.q[0], a.q[i])
+        np.testing.assert_array_equal(one.d[0], a.d[i])
+        np.testing.assert_array_equal(one.plant_params[0], a.plant_params[i])
+    assert not np.array_equal(a.d[0], a.d[1])
+    c = simulate(LTSMC(), batch=4, **{**kw, "seed": 12})
+    assert not np.array_equal(a.d, c.d)
+
+
+def test_noise_is_held_per_sample_with_the_right_statistics():
+    ratio = 10
+    tr = simulate(SMC(), duration=200.0, control_dt=0.01, disturbance=BandLimitedWhiteNoise(
+        rms=2.0, hold=0.1), seed=5, reference=Step(final=0.0))
+    d = tr.d[0]
+    blocks = d[: (d.shape[0] - 1)].reshape(-1, ratio, 3)
+    np.testing.assert_array_equal(blocks, np.repeat(blocks[:, :1], ratio, axis=1))  # held
+    values = blocks[:, 0]
+    assert np.all(values[1:] != values[:-1])  # a new value at every boundary
+    n = values.shape[0]
+    std = values.std(axis=0, ddof=1)
+    # sample std of n Gaussian draws: relative standard error 1/sqrt(2(n-1)); 5 sigma
+    assert np.all(np.abs(std / 2.0 - 1) < 5 / np.sqrt(2 * (n - 1)))
+    assert np.all(np.abs(values.mean(axis=0)) < 5 * 2.0 / np.sqrt(n))
+    corr = np.corrcoef(values.T)
+    assert np.all(np.abs(corr[np.triu_indices(3, 1)]) < 5 / np.sqrt(n))  # independent
+
+
+def test_noise_power_and_rms_are_the_same_thing():
+    a = BandLimitedWhiteNoise(noise_power=0.4, hold=0.1)
+    assert a.rms == pytest.approx(2.0) and BandLimitedWhiteNoise(rms=2.0).noise_power == pytest.approx(0.4)
+    rng_a, _ = run_streams(0, 0)
+    rng_b, _ = run_streams(0, 0)
+    np.testing.assert_array_equal(a.values(rng_a, 5), BandLimitedWhiteNoise(rms=2.0).values(rng_b, 5))
+    with pytest.raises(ParameterError, match="not both"):
+        BandLimitedWhiteNoise(rms=1.0, noise_power=0.1)
+    with pytest.raises(ParameterError, match="multiple of simulation.control_dt"):
+        hold_ratio(0.0015, 0.001)
+
+
+def test_divergence_stops_with_a_clear_error():
+    wild = SMC(K=1e6, switching="sign")
+    with pytest.raises(SimulationError, match=r"run 0 diverged at t = [0-9.]+ s: joint \d"):
+        simulate(wild, duration=2.0, qd_max=50.0)
+    with pytest.raises(SimulationError, match="run 0 diverged"):
+        simulate(wild, duration=2.0, qd_max=50.0, engine_name="reference")
+
+
+@pytest.mark.parametrize("kw, key", [
+    (dict(duration=-1.0), "simulation.duration"),
+    (dict(duration=1.0005), "simulation.duration"),
+    (dict(control_dt=0.0), "simulation.control_dt"),
+    (dict(substeps=0), "simulation.substeps"),
+    (dict(substeps=1.5), "simulation.substeps"),
+    (dict(batch=0), "simulation.batch"),
+    (dict(seed=-1), "simulation.seed"),
+])
+def test_bad_simulation_settings(kw, key):
+    with pytest.raises(ParameterError, match=key):
+        simulate(SMC(), **kw)
+
+
+def test_references_have_analytic_derivatives():
+    t = np.linspace(0, 3, 30001)
+    for ref in (Quintic(time=1.0, duration=1.0), Sine(frequency=(0.5, 1.0, 2.0))):
+        q, qd, qdd = ref.evaluate(t)
+        np.testing.assert_allclose(np.gradient(q, t, axis=0)[1:-1], qd[1:-1], atol=2e-3)
+        np.testing.assert_allclose(np.gradient(qd, t, axis=0)[5:-5], qdd[5:-5], atol=5e-2)
+    q, qd, qdd = Step(time=1.0).evaluate([0.999, 1.0])
+    np.testing.assert_array_equal(q, [[0, 0, 0], [5, 5, 5]])
+    assert not qd.any() and not qdd.any()
+    q, _, _ = Quintic(time=1.0, duration=2.0).evaluate([1.0, 2.0, 3.0])
+    np.testing.assert_allclose(q[:, 0], [0.0, 2.5, 5.0])
+
+
+def test_plant_mismatch_uses_the_plant_not_the_nominal_model():
+    same = simulate(ComputedTorque(), duration=3.0)
+    other = simulate(ComputedTorque(), duration=3.0, plant=Puma560Constants.link_consistent())
+    assert np.abs(same.q - other.q).max() > 1e-4
+    # exact model: the error obeys e'' + 20 e' + 100 e = 0, e(t) = 5 (1 + 10 t) exp(-10 t)
+    t = same.t[1000:] - 1.0
+    analytic = 5 * (1 + 10 * t) * np.exp(-10 * t)
+    np.testing.assert_allclose(same.e[0, 1000:], analytic[:, None] * np.ones(3), atol=2e-2)
+    assert np.abs(same.e[0, -1]).max() < 1e-5
