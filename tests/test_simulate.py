@@ -143,7 +143,7 @@ def test_noise_power_and_rms_are_the_same_thing():
     assert a.rms == pytest.approx(2.0) and BandLimitedWhiteNoise(rms=2.0).noise_power == pytest.approx(0.4)
     rng_a, _ = run_streams(0, 0)
     rng_b, _ = run_streams(0, 0)
-    np.testing.assert_array_equal(a.values(rng_a, 5), BandLimitedWhiteNoise(rms=2.0).values(rng_b, 5))
+    np.testing.assert_array_equal(a.values(rng_a, 5, 0.1), BandLimitedWhiteNoise(rms=2.0).values(rng_b, 5, 0.1))
     with pytest.raises(ParameterError, match="not both"):
         BandLimitedWhiteNoise(rms=1.0, noise_power=0.1)
     with pytest.raises(ParameterError, match="multiple of simulation.control_dt"):

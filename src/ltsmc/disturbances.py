@@ -14,9 +14,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import ParameterError, positive
+from ._validation import ParameterError, nonneg, per_joint, positive
 
-__all__ = ["Disturbance", "NoDisturbance", "BandLimitedWhiteNoise", "hold_ratio"]
+__all__ = ["Disturbance", "NoDisturbance", "BandLimitedWhiteNoise", "SinusoidalDisturbance",
+           "hold_ratio"]
 
 
 @runtime_checkable
@@ -27,8 +28,8 @@ class Disturbance(Protocol):
         """Hold interval (s) of the disturbance values."""
         ...
 
-    def values(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
-        """``n`` held values, shape ``(n, 3)``, N m."""
+    def values(self, rng: np.random.Generator, n: int, hold: float) -> NDArray[np.float64]:
+        """``n`` held values, shape ``(n, 3)``, N m; value j covers ``[j hold, (j+1) hold)``."""
         ...
 
 
@@ -50,7 +51,7 @@ class NoDisturbance:
     def sample_time(self, control_dt: float) -> float:
         return control_dt
 
-    def values(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
+    def values(self, rng: np.random.Generator, n: int, hold: float) -> NDArray[np.float64]:
         return np.zeros((n, 3))
 
 
@@ -96,5 +97,29 @@ class BandLimitedWhiteNoise:
     def sample_time(self, control_dt: float) -> float:
         return self.hold
 
-    def values(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
+    def values(self, rng: np.random.Generator, n: int, hold: float) -> NDArray[np.float64]:
         return self.sigma * rng.standard_normal((n, 3))
+
+
+@dataclass(frozen=True)
+class SinusoidalDisturbance:
+    """A smooth, deterministic torque ``amplitude sin(2 pi frequency t + phase)`` per joint,
+    sampled at every control instant and held over the sample (a test signal with a
+    bounded derivative, e.g. for super-twisting)."""
+
+    amplitude: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    frequency: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    phase: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "amplitude", per_joint("amplitude", self.amplitude, nonneg))
+        object.__setattr__(self, "frequency", per_joint("frequency", self.frequency, positive))
+        object.__setattr__(self, "phase", per_joint("phase", self.phase))
+
+    def sample_time(self, control_dt: float) -> float:
+        return control_dt
+
+    def values(self, rng: np.random.Generator, n: int, hold: float) -> NDArray[np.float64]:
+        t = (np.arange(n) * hold)[:, None]
+        return np.asarray(self.amplitude) * np.sin(2 * np.pi * np.asarray(self.frequency) * t
+                                                   + np.asarray(self.phase))

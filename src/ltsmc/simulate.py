@@ -124,11 +124,12 @@ def simulate(
     n = n_samples_for(duration, control_dt)
     t_all = np.arange(n) * control_dt
     R, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(t_all))
-    ratio = hold_ratio(disturbance.sample_time(control_dt), control_dt)
+    hold = disturbance.sample_time(control_dt)
+    ratio = hold_ratio(hold, control_dt)
     n_held = (n - 1) // ratio + 1
 
     streams = [run_streams(int(seed), int(r)) for r in runs_arr]
-    noise = np.stack([disturbance.values(rd, n_held) for rd, _ in streams])
+    noise = np.stack([disturbance.values(rd, n_held, hold) for rd, _ in streams])
 
     if isinstance(plant, Puma560) and plant.params.ndim == 2:
         if not isinstance(uncertainty, NoUncertainty):
