@@ -1,0 +1,162 @@
+"""``ltsmc reproduce``: the paper's experiment, its metrics, figures 3-7 and the report."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+
+from .. import plotting
+from ..metrics import StepMetrics, compute_metrics
+from ..trajectory import Trajectory, atomic_write_bytes, atomic_write_text
+from .claims import evaluate_claims
+from .outputs import dumps_json
+from .report import build_report
+from .scenario import Scenario, load_scenario, shipped_scenario_path
+
+__all__ = ["reproduce", "RUNS", "Run"]
+
+
+@dataclass(frozen=True)
+class Run:
+    scenario: str   # shipped scenario name
+    label: str      # legend / table label
+    group: str      # "paper" or the sensitivity group
+
+
+RUNS: tuple[Run, ...] = (
+    Run("paper-smc", "SMC", "paper"),
+    Run("paper-ltsmc", "LTSMC", "paper"),
+    Run("paper-smc-noise", "SMC", "paper-noise"),
+    Run("paper-ltsmc-noise", "LTSMC", "paper-noise"),
+    Run("ltsmc-kalpha-0.25", "K_alpha = 0.25", "K_alpha"),
+    Run("paper-ltsmc", "K_alpha = 0.5", "K_alpha"),
+    Run("ltsmc-kalpha-1.0", "K_alpha = 1", "K_alpha"),
+    Run("ltsmc-kalpha-10.0", "K_alpha = 10", "K_alpha"),
+    Run("paper-ltsmc", "abs-clip", "alpha_law"),
+    Run("ltsmc-alpha-clip", "clip", "alpha_law"),
+    Run("ltsmc-alpha-normalized", "normalized", "alpha_law"),
+    Run("ltsmc-alpha-tanh", "tanh", "alpha_law"),
+    Run("paper-smc", "SMC (torque units)", "SMC variants"),
+    Run("smc-acceleration-units", "SMC (acceleration units)", "SMC variants"),
+    Run("smc-fast-reaching", "SMC fast reaching (K_D = 50 1/s)", "SMC variants"),
+    Run("smc-noise-dt-0.01", "SMC, noise held 0.01 s", "noise sample time"),
+    Run("ltsmc-noise-dt-0.01", "LTSMC, noise held 0.01 s", "noise sample time"),
+    Run("smc-dt-0.1ms", "SMC, control_dt 0.1 ms", "control_dt"),
+    Run("ltsmc-dt-0.1ms", "LTSMC, control_dt 0.1 ms", "control_dt"),
+)
+
+QUICK_DURATION = 3.0
+CSV_FIELDS = ("scenario", "controller", "joint", "rise_time", "overshoot_pct", "settling_time",
+              "steady_state_error", "final_error", "rms_full", "rms_ss", "tv_per_s", "hf_power",
+              "switch_rate", "reaching_time", "reaching_bound", "effort_rms")
+
+
+def _say(progress: bool, msg: str) -> None:
+    if progress:
+        print(msg, file=sys.stderr, flush=True)
+
+
+def _save_fig(fig, path: Path) -> Path:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
+
+
+def run_all(quick: bool, progress: bool, out: Path
+            ) -> tuple[dict[str, Scenario], dict[str, Trajectory], dict[str, StepMetrics]]:
+    names = list(dict.fromkeys(r.scenario for r in RUNS))
+    scenarios, trajs, metrics = {}, {}, {}
+    t0 = time.perf_counter()
+    for i, name in enumerate(names, 1):
+        sc = load_scenario(shipped_scenario_path(name))
+        if quick:
+            sc = sc.replace({"simulation.duration": QUICK_DURATION})
+        t1 = time.perf_counter()
+        tr = sc.run()
+        scenarios[name], trajs[name], metrics[name] = sc, tr, compute_metrics(tr)
+        run_dir = out / "runs" / name
+        tr.save(run_dir / "trajectory.npz")
+        atomic_write_text(run_dir / "scenario.resolved.toml", sc.to_toml())
+        _say(progress, f"[{i:2d}/{len(names)}] {name:24s} {time.perf_counter() - t1:6.2f} s")
+    _say(progress, f"simulated {len(names)} scenarios in {time.perf_counter() - t0:.1f} s")
+    return scenarios, trajs, metrics
+
+
+def _records(scenarios, metrics) -> list[dict]:
+    rows = []
+    for name, m in metrics.items():
+        ctrl = scenarios[name].resolved["controller"]["type"]
+        for rec in m.records(scenario=name, controller=ctrl):
+            rows.append({k: rec[k] for k in CSV_FIELDS})
+    return rows
+
+
+def _csv(rows: list[dict], fields: tuple[str, ...] | list[str]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(fields), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
+                    for k, v in r.items()})
+    return buf.getvalue()
+
+
+def make_figures(trajs: dict[str, Trajectory], fig_dir: Path) -> dict[str, Path]:
+    p = {k: trajs[k] for k in ("paper-smc", "paper-ltsmc", "paper-smc-noise", "paper-ltsmc-noise")}
+    clean = [("SMC", p["paper-smc"]), ("LTSMC", p["paper-ltsmc"])]
+    noisy = [("SMC", p["paper-smc-noise"]), ("LTSMC", p["paper-ltsmc-noise"])]
+    figs = {
+        "fig3": plotting.joint_figure(clean, "q", "Fig. 3: tracking, no disturbance",
+                                      "q [rad]", reference=True),
+        "fig4": plotting.joint_figure(noisy, "q", "Fig. 4: tracking, 40 % disturbance",
+                                      "q [rad]", reference=True),
+        "fig5": plotting.torque_figure(clean, "Fig. 5: controller torque, no disturbance"),
+        "fig6": plotting.torque_figure(noisy, "Fig. 6: controller torque (excluding d), "
+                                              "40 % disturbance"),
+        "fig7": plotting.joint_figure(clean, "e", "Fig. 7: tracking error, no disturbance",
+                                      "e [rad]", log_abs=True),
+        "sliding": plotting.diagnostics_figure(clean, "S, alpha, lambda_tune and V(t), "
+                                                      "no disturbance"),
+        "sliding_noise": plotting.diagnostics_figure(noisy, "S, alpha, lambda_tune and V(t), "
+                                                            "40 % disturbance"),
+    }
+    groups = []
+    for g in ("K_alpha", "alpha_law", "SMC variants", "noise sample time", "control_dt"):
+        groups.append((g, [(r.label, trajs[r.scenario]) for r in RUNS if r.group == g]))
+    figs["sensitivity"] = plotting.sensitivity_figure(groups, "Sensitivity runs: |e(t)| per joint")
+    return {k: _save_fig(f, fig_dir / f"{k}.png") for k, f in figs.items()}
+
+
+def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
+    """Run everything and write the outputs under ``out``; return the report path."""
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    scenarios, trajs, metrics = run_all(quick, progress, out)
+    rows = _records(scenarios, metrics)
+    atomic_write_text(out / "metrics.csv", _csv(rows, CSV_FIELDS))
+    atomic_write_text(out / "metrics.json", dumps_json({"fields": list(CSV_FIELDS),
+                                                        "records": rows}))
+    paper = {("no disturbance", "SMC"): metrics["paper-smc"],
+             ("no disturbance", "LTSMC"): metrics["paper-ltsmc"],
+             ("40% disturbance", "SMC"): metrics["paper-smc-noise"],
+             ("40% disturbance", "LTSMC"): metrics["paper-ltsmc-noise"]}
+    claims = evaluate_claims(paper)
+    atomic_write_text(out / "claims.csv", _csv([c.as_dict() for c in claims],
+                                               list(claims[0].as_dict())))
+    _say(progress, "drawing figures ...")
+    figures = make_figures(trajs, out / "figures")
+    doc = build_report(scenarios, trajs, metrics, claims, figures, out, quick)
+    atomic_write_text(out / "report.md", doc.markdown())
+    atomic_write_text(out / "report.html", doc.html())
+    _say(progress, f"wrote {out}/report.html, report.md, metrics.csv/json, claims.csv, "
+                   f"figures/ in {time.perf_counter() - t0:.1f} s")
+    return out / "report.md"

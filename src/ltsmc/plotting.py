@@ -1,0 +1,153 @@
+"""Figures from recorded Trajectories.  Functions return figures and never call ``show()``;
+per-axes helpers take ``ax=``.  Headless (Agg) by default when no display is set."""
+
+from __future__ import annotations
+
+import os
+from typing import Sequence
+
+import matplotlib
+
+if not os.environ.get("DISPLAY") and not os.environ.get("MPLBACKEND"):
+    matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from .trajectory import Trajectory  # noqa: E402
+
+__all__ = ["plot_signal", "joint_figure", "torque_figure", "diagnostics_figure",
+           "sensitivity_figure", "COLORS"]
+
+COLORS = {"reference": "0.35", "SMC": "tab:blue", "LTSMC": "tab:red"}
+_PALETTE = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
+
+
+def plot_signal(ax: Axes, traj: Trajectory, values: np.ndarray, label: str, color: str | None = None,
+                **kw) -> None:
+    """Plot one recorded signal (T,) against time on ``ax``."""
+    ax.plot(traj.t, values, label=label, color=color, linewidth=kw.pop("linewidth", 1.2), **kw)
+
+
+def joint_figure(runs: Sequence[tuple[str, Trajectory]], quantity: str, title: str,
+                 ylabel: str, reference: bool = False, log_abs: bool = False) -> Figure:
+    """Three stacked panels (joints 1-3) of ``quantity`` ("q", "e", ...) for each run,
+    optionally with the reference and a log-scale |value| column."""
+    ncols = 2 if log_abs else 1
+    fig, axes = plt.subplots(3, ncols, figsize=(10 if log_abs else 8, 7.5), sharex=True,
+                             squeeze=False)
+    for j in range(3):
+        ax = axes[j, 0]
+        if reference:
+            plot_signal(ax, runs[0][1], runs[0][1].q_ref[0, :, j], "reference",
+                        COLORS["reference"], linestyle="--")
+        for i, (name, tr) in enumerate(runs):
+            data = getattr(tr, quantity)[0, :, j]
+            plot_signal(ax, tr, data, name, COLORS.get(name, _PALETTE[i % len(_PALETTE)]))
+            if log_abs:
+                axes[j, 1].semilogy(tr.t, np.abs(data) + 1e-300, color=COLORS.get(
+                    name, _PALETTE[i % len(_PALETTE)]), linewidth=1.0, label=name)
+        ax.set_ylabel(f"joint {j + 1}\n{ylabel}")
+        ax.grid(True, alpha=0.3)
+        if log_abs:
+            axes[j, 1].set_ylabel(f"|{ylabel.split(' ')[0]}| (log)")
+            axes[j, 1].grid(True, which="both", alpha=0.3)
+            axes[j, 1].set_ylim(bottom=1e-8)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def torque_figure(runs: Sequence[tuple[str, Trajectory]], title: str,
+                  zoom: tuple[float, float] = (5.0, 5.2)) -> Figure:
+    """Controller torque per joint (left) and a zoomed window (right) where chattering
+    would otherwise be invisible.  Plots the controller's torque, not tau + d."""
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), gridspec_kw={"width_ratios": [2.2, 1]})
+    for j in range(3):
+        # the last run is drawn first, so that a chattering law does not hide a smooth one
+        for i, (name, tr) in reversed(list(enumerate(runs))):
+            c = COLORS.get(name, _PALETTE[i % len(_PALETTE)])
+            plot_signal(axes[j, 0], tr, tr.tau[0, :, j], name, c, linewidth=0.8,
+                        alpha=0.75 if i else 1.0)
+            win = (tr.t >= zoom[0]) & (tr.t <= zoom[1])
+            axes[j, 1].step(tr.t[win], tr.tau[0, win, j], where="post", color=c, linewidth=0.9,
+                            label=name)
+        axes[j, 0].set_ylabel(f"joint {j + 1}\ntorque [N m]")
+        axes[j, 1].set_ylabel("zoom [N m]")
+        for ax in axes[j]:
+            ax.grid(True, alpha=0.3)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    axes[0, 0].legend(handles[::-1], labels[::-1], loc="best", fontsize=8)
+    axes[0, 1].set_title(f"zoom {zoom[0]:g}-{zoom[1]:g} s (sample-and-hold)", fontsize=9)
+    axes[-1, 0].set_xlabel("time [s]")
+    axes[-1, 1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def diagnostics_figure(runs: Sequence[tuple[str, Trajectory]], title: str) -> Figure:
+    """S per joint, alpha and lambda_tune (where recorded) and V(t) for each run."""
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5))
+    for i, (name, tr) in enumerate(runs):
+        c = COLORS.get(name, _PALETTE[i % len(_PALETTE)])
+        S = tr.diagnostics.get("S")
+        for j in range(3):
+            if S is not None:
+                axes[0, j].plot(tr.t, S[0, :, j], color=c, linewidth=0.9, label=name)
+            axes[0, j].set_title(f"sliding variable S, joint {j + 1}", fontsize=9)
+            axes[0, j].set_ylabel("S [rad/s]")
+            axes[0, j].set_yscale("symlog", linthresh=0.1)
+        if "alpha" in tr.diagnostics:
+            for j, ls in enumerate(("-", "--", ":")):
+                axes[1, 0].plot(tr.t, tr.diagnostics["alpha"][0, :, j], color=c, linestyle=ls,
+                                linewidth=1.0, label=f"{name} joint {j + 1}")
+                axes[1, 1].plot(tr.t, tr.diagnostics["lambda_tune"][0, :, j], color=c,
+                                linestyle=ls, linewidth=1.0, label=f"{name} joint {j + 1}")
+        if "V" in tr.diagnostics:
+            axes[1, 2].semilogy(tr.t, tr.diagnostics["V"][0] + 1e-300, color=c, label=name)
+    axes[1, 0].set_title("tuning factor alpha", fontsize=9)
+    axes[1, 0].set_ylabel("alpha [-]")
+    axes[1, 1].set_title("lambda_tune = lambda alpha", fontsize=9)
+    axes[1, 1].set_ylabel("lambda_tune [1/s]")
+    axes[1, 2].set_title("V = 1/2 S^T M S", fontsize=9)
+    axes[1, 2].set_ylabel("V [kg m^2 rad^2/s^2]")
+    vmax = max(float(np.nanmax(tr.diagnostics["V"])) for _, tr in runs if "V" in tr.diagnostics)
+    axes[1, 2].set_ylim(max(vmax * 1e-10, 1e-300), vmax * 3)
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=8)
+    axes[1, 0].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def sensitivity_figure(groups: Sequence[tuple[str, Sequence[tuple[str, Trajectory]]]],
+                       title: str) -> Figure:
+    """One row per group of runs (e.g. K_alpha values); columns are joints; the tracking
+    error e(t) of each run, log-scale |e|."""
+    fig, axes = plt.subplots(len(groups), 3, figsize=(13, 3.0 * len(groups)), squeeze=False,
+                             sharex=True)
+    for r, (group, runs) in enumerate(groups):
+        for i, (name, tr) in enumerate(runs):
+            for j in range(3):
+                axes[r, j].semilogy(tr.t, np.abs(tr.e[0, :, j]) + 1e-300,
+                                    color=_PALETTE[i % len(_PALETTE)], linewidth=0.9, label=name)
+        for j in range(3):
+            axes[r, j].set_title(f"{group}: |e| joint {j + 1}", fontsize=9)
+            axes[r, j].set_ylim(1e-7, 10)
+            axes[r, j].grid(True, which="both", alpha=0.3)
+        axes[r, 0].set_ylabel("|e| [rad]")
+        axes[r, 0].legend(fontsize=7, loc="lower left")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
