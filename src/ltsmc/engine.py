@@ -124,10 +124,38 @@ def _fast_loop(law_id, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_eve
                 break
 
 
-def run_fast(law_id, *args) -> None:
+# positions (after law_id) of the arguments of ``run_reference`` with a leading run axis:
+# noise, q0, qd0, st0, Q, QD, TAU, D, DG, fail
+_PER_RUN = (6, 11, 12, 13, 16, 17, 18, 19, 20, 21)
+_MAYBE_PER_RUN = (0, 2)  # gains and plant params: 1 row shared, or one row per run
+
+
+def run_fast(law_id, *args, threads: int = 1) -> None:
     """Compiled execution of the loop: ``law_id`` (see ``LAW_IDS``), then the arguments of
-    :func:`run_reference`."""
-    _fast_loop(law_id, *args)
+    :func:`run_reference`.  With ``threads > 1`` the runs are split into contiguous blocks
+    simulated in parallel (the kernel releases the GIL); runs are independent, so the
+    result is identical to one thread."""
+    n_runs = args[11].shape[0]
+    threads = max(1, min(int(threads), n_runs))
+    if threads == 1:
+        _fast_loop(law_id, *args)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    bounds = np.linspace(0, n_runs, threads + 1).round().astype(int)
+
+    def block(lo: int, hi: int) -> None:
+        sub = list(args)
+        for i in _PER_RUN:
+            sub[i] = args[i][lo:hi]
+        for i in _MAYBE_PER_RUN:
+            if args[i].shape[0] > 1:
+                sub[i] = args[i][lo:hi]
+        _fast_loop(law_id, *sub)
+
+    with ThreadPoolExecutor(threads) as pool:
+        for f in [pool.submit(block, lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:])]:
+            f.result()
 
 
 def run_reference(law, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_every,

@@ -8,6 +8,7 @@ uncertainty.  A batch of runs therefore equals the same runs simulated one at a 
 
 from __future__ import annotations
 
+import os
 from typing import Any, Literal, Sequence
 
 import numpy as np
@@ -63,6 +64,7 @@ def simulate(
     q_max: float = 1e3,
     qd_max: float = 1e4,
     info: dict[str, Any] | None = None,
+    threads: int | None = None,
 ) -> Trajectory:
     """Simulate a batch of closed-loop runs (spec §3).
 
@@ -93,6 +95,9 @@ def simulate(
         ``"fast"`` (compiled, default) or ``"reference"`` (numpy loop, same formulas).
     q_max, qd_max
         Divergence bounds on |q| (rad) and |qd| (rad/s).
+    threads
+        Threads of the fast engine (default: the machine's cores, at most one per 8 runs);
+        results do not depend on it.
 
     Returns
     -------
@@ -168,7 +173,9 @@ def simulate(
             q0, qd0, st0, float(q_max), float(qd_max), Q, QD, TAU, D, DG, fail)
     law_id = getattr(controller, "law_id", None)
     if engine_name == "fast" and law_id is not None:
-        engine.run_fast(law_id, *args)
+        if threads is None:
+            threads = min(os.cpu_count() or 1, max(1, n_runs // 8))
+        engine.run_fast(law_id, *args, threads=threads)
         used = "fast"
     else:
         engine.run_reference(type(controller).law, *args)
