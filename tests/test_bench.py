@@ -13,7 +13,7 @@ from ltsmc.simulate import simulate
 FIELDS = {"wall_s", "per_run_ms", "single_run_ms", "compile_s", "sim_seconds_per_wall_second",
           "model_evaluations", "ns_per_model_evaluation", "peak_memory_mb",
           "baseline_python_loop_rate", "speedup_vs_python_loop", "baseline_rtb_accel_rate",
-          "speedup_vs_rtb_accel", "machine"}
+          "speedup_vs_rtb_accel", "machine", "linearity_ms_per_run_second"}
 
 
 def test_bench_json_runs_and_emits_the_documented_fields():

@@ -98,6 +98,15 @@ def run_bench(batch: int = 1000, duration: float = 10.0, with_rtb: bool = True,
     say(f"batch of {batch} x {duration:g} s: {wall:.2f} s wall ({wall / batch * 1e3:.2f} ms/run, "
         f"{rate:,.0f} simulated s per wall s, {wall / evals * 1e9:.0f} ns per model evaluation)")
 
+    # linearity: cost per run-second at a quarter, half and the full batch, and half duration
+    lin = {}
+    for b, d in ((max(1, batch // 4), duration), (max(1, batch // 2), duration),
+                 (batch, duration / 2)):
+        w = _timed(lambda: simulate(ctrl, duration=d, batch=b, **kw))
+        lin[f"batch={b},duration={d:g}"] = w / (b * d) * 1e3
+    lin[f"batch={batch},duration={duration:g}"] = wall / (batch * duration) * 1e3
+    say("wall ms per simulated run-second: " + ", ".join(f"{k}: {v:.3f}" for k, v in lin.items()))
+
     base_dur = min(duration, 0.5)
     py_s = _timed(lambda: simulate(ctrl, duration=base_dur, batch=1, engine_name="reference",
                                    **{**kw, "record_every": 1}))
@@ -119,6 +128,7 @@ def run_bench(batch: int = 1000, duration: float = 10.0, with_rtb: bool = True,
         "model_evaluations": evals,
         "ns_per_model_evaluation": wall / evals * 1e9,
         "peak_memory_mb": peak / 2**20,
+        "linearity_ms_per_run_second": lin,
         "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "baseline_python_loop_rate": py_rate,
         "speedup_vs_python_loop": rate / py_rate,

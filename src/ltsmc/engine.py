@@ -17,6 +17,11 @@ Row k of the record holds the state at t_k and the torque applied over [t_k, t_{
 
 from __future__ import annotations
 
+import hashlib
+import os
+from contextlib import contextmanager
+from pathlib import Path
+
 import numba
 import numpy as np
 from numba.extending import register_jitable
@@ -84,8 +89,33 @@ def integrate(p, q, qd, u0, u1, u2, h, substeps):
     qd[0], qd[1], qd[2] = v0, v1, v2
 
 
-@numba.njit(cache=True, nogil=True)
-def _fast_loop(law_id, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_every,
+def _kernel_digest() -> str:
+    """Hash of every source file the compiled kernel is built from."""
+    root = Path(__file__).resolve().parent
+    files = [root / "engine.py", root / "models" / "_puma560_formulas.py",
+             *sorted((root / "controllers").glob("*.py"))]
+    h = hashlib.sha1(numba.__version__.encode())
+    for f in files:
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+@contextmanager
+def _versioned_numba_cache():
+    """Numba's disk cache checks only the kernel's own file, not the helpers it inlines;
+    keying the cache folder by a hash of all of them means an edited formula can never
+    run from a stale compiled kernel.  Respects ``NUMBA_CACHE_DIR`` as the base folder."""
+    old = numba.config.CACHE_DIR
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "ltsmc")
+    numba.config.CACHE_DIR = os.path.join(base, f"numba-{_kernel_digest()}")
+    try:
+        yield
+    finally:
+        numba.config.CACHE_DIR = old
+
+
+def _fast_loop_py(law_id, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_every,
                q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail):
     n_runs = q0.shape[0]
     n_samples = R.shape[0]
@@ -128,6 +158,10 @@ def _fast_loop(law_id, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_eve
 # noise, q0, qd0, st0, Q, QD, TAU, D, DG, fail
 _PER_RUN = (6, 11, 12, 13, 16, 17, 18, 19, 20, 21)
 _MAYBE_PER_RUN = (0, 2)  # gains and plant params: 1 row shared, or one row per run
+
+
+with _versioned_numba_cache():
+    _fast_loop = numba.njit(cache=True, nogil=True)(_fast_loop_py)
 
 
 def run_fast(law_id, *args, threads: int = 1) -> None:

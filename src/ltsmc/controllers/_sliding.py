@@ -64,3 +64,19 @@ def reach_rate(t, k, i, accel_units):
         return k + 0.0 * t[0]
     mii = t[0] if i == 0 else (t[3] if i == 1 else t[5])
     return k / mii
+
+
+@register_jitable
+def sliding_output(ph, q, qd, a0, a1, a2, r0, r1, r2, s0, s1, s2, k0, k1, k2, accel_units,
+                   tau, dg):
+    """The common tail of the sliding laws: ``tau = M^ a + N^ + r`` (or ``M^ (a + r) + N^``)
+    and the diagnostics ``S`` (dg[0:3]), ``V`` (dg[3]) and the reaching rate of the
+    switching gains ``k`` (dg[4:7])."""
+    t = terms(ph, q[1], q[2])
+    n = bias(t, qd[0], qd[1], qd[2])
+    tau[0], tau[1], tau[2] = model_torque(t, n, a0, a1, a2, r0, r1, r2, accel_units)
+    dg[0], dg[1], dg[2] = s0, s1, s2
+    dg[3] = lyapunov(t, s0, s1, s2)
+    dg[4] = reach_rate(t, k0, 0, accel_units)
+    dg[5] = reach_rate(t, k1, 1, accel_units)
+    dg[6] = reach_rate(t, k2, 2, accel_units)

@@ -42,14 +42,7 @@ def adaptive_smc_law(g, ph, dt, q, qd, r, rd, rdd, st, tau, dg):
     k1, s1, a1, r1 = _ad_joint(g, 1, dt, q, qd, r, rd, rdd, st)
     k2, s2, a2, r2 = _ad_joint(g, 2, dt, q, qd, r, rd, rdd, st)
     st[0], st[1], st[2] = k0, k1, k2
-    t = sl.terms(ph, q[1], q[2])
-    n = sl.bias(t, qd[0], qd[1], qd[2])
-    tau[0], tau[1], tau[2] = sl.model_torque(t, n, a0, a1, a2, r0, r1, r2, 0.0)
-    dg[0], dg[1], dg[2] = s0, s1, s2
-    dg[3] = sl.lyapunov(t, s0, s1, s2)
-    dg[4] = sl.reach_rate(t, k0, 0, 0.0)
-    dg[5] = sl.reach_rate(t, k1, 1, 0.0)
-    dg[6] = sl.reach_rate(t, k2, 2, 0.0)
+    sl.sliding_output(ph, q, qd, a0, a1, a2, r0, r1, r2, s0, s1, s2, k0, k1, k2, 0.0, tau, dg)
     dg[7], dg[8], dg[9] = k0, k1, k2
 
 

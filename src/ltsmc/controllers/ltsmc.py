@@ -69,13 +69,8 @@ def ltsmc_law(g, ph, dt, q, qd, r, rd, rdd, st, tau, dg):
     i1, al1, l1, s1, a1, r1 = _ltsmc_joint(g, 1, dt, q, qd, r, rd, rdd, st)
     i2, al2, l2, s2, a2, r2 = _ltsmc_joint(g, 2, dt, q, qd, r, rd, rdd, st)
     st[0], st[1], st[2] = i0, i1, i2
-    t = sl.terms(ph, q[1], q[2])
-    n = sl.bias(t, qd[0], qd[1], qd[2])
-    tau[0], tau[1], tau[2] = sl.model_torque(t, n, a0, a1, a2, r0, r1, r2, g[_UNITS])
-    dg[0], dg[1], dg[2] = s0, s1, s2
-    dg[3] = sl.lyapunov(t, s0, s1, s2)
-    for i in range(3):
-        dg[4 + i] = sl.reach_rate(t, g[_K + i], i, g[_UNITS])
+    sl.sliding_output(ph, q, qd, a0, a1, a2, r0, r1, r2, s0, s1, s2, g[_K], g[_K + 1],
+                      g[_K + 2], g[_UNITS], tau, dg)
     dg[7], dg[8], dg[9] = al0, al1, al2
     dg[10], dg[11], dg[12] = l0, l1, l2
 
