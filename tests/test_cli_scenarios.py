@@ -125,3 +125,18 @@ def test_readme_quick_start_matches_ci():
     assert "ltsmc" in lines[0] and "pytest" in lines[1]
     ci = (root / ".ci" / "run").read_text()
     assert "README.md" in ci  # CI reads line 2 from the README itself
+
+
+def test_record_metrics_mode_chunks_runs_and_matches_full_recording(tmp_path, capsys):
+    """record = "metrics" keeps no trajectory; chunking (64 runs) does not change a number."""
+    text = ('name = "m"\n[simulation]\nduration = 1.5\nbatch = 70\nrecord = "metrics"\n'
+            '[disturbance]\ntype = "band-limited-white-noise"\n')
+    (tmp_path / "m.toml").write_text(text)
+    assert main(["run", str(tmp_path / "m.toml"), "--out", str(tmp_path / "o")]) == 0
+    assert not (tmp_path / "o" / "trajectory.npz").exists()
+    recs = json.loads((tmp_path / "o" / "metrics.json").read_text())["records"]
+    assert len(recs) == 70 * 3
+    from ltsmc.metrics import compute_metrics
+    full = compute_metrics(parse_scenario(tomllib.loads(text.replace('"metrics"', '"full"'))).run())
+    got = np.array([r["rms_full"] for r in recs]).reshape(70, 3)
+    np.testing.assert_array_equal(got, full.rms_full)

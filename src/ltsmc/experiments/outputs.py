@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..metrics import METRIC_FIELDS, StepMetrics, compute_metrics
-from ..trajectory import Trajectory, atomic_write_text
+from ..trajectory import atomic_write_text
 from .scenario import Scenario
 
 __all__ = ["write_run", "run_metrics", "metrics_json", "dumps_json"]
@@ -48,7 +48,7 @@ def run_metrics(scenario: Scenario, engine_name: str = "fast") -> StepMetrics:
                           for f in METRIC_FIELDS})
 
 
-def metrics_json(scenario: Scenario, m: StepMetrics, traj: Trajectory | None) -> dict:
+def metrics_json(scenario: Scenario, m: StepMetrics) -> dict:
     """The ``metrics.json`` document of one scenario run."""
     controller = scenario.resolved["controller"]["type"]
     return {
@@ -66,14 +66,13 @@ def write_run(scenario: Scenario, out: Path, engine_name: str = "fast") -> str:
     """Simulate ``scenario`` and write its files under ``out``; return a short summary."""
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "scenario.resolved.toml", scenario.to_toml())
-    traj = None
     if scenario.simulation.record == "metrics":
         m = run_metrics(scenario, engine_name)
     else:
         traj = scenario.run(engine_name=engine_name)
         traj.save(out / "trajectory.npz")
         m = compute_metrics(traj)
-    atomic_write_text(out / "metrics.json", dumps_json(metrics_json(scenario, m, traj)))
+    atomic_write_text(out / "metrics.json", dumps_json(metrics_json(scenario, m)))
     mean = m.mean_over_runs()
     lines = [f"{scenario.name}: {scenario.simulation.batch} run(s), "
              f"{scenario.simulation.duration:g} s at {scenario.simulation.control_dt:g} s "
