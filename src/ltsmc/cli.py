@@ -53,6 +53,25 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_study(args: argparse.Namespace) -> int:
+    from .studies import run_study, shipped_studies
+
+    if args.list:
+        print("\n".join(shipped_studies()))
+        return 0
+    if not args.study:
+        raise ParameterError("study", "name a study file or a shipped study (--list)",
+                             show_value=False)
+    if args.workers < 1:
+        raise ParameterError("--workers", "must be an integer >= 1", args.workers)
+    rep = run_study(args.study, Path(args.out) if args.out else None, workers=args.workers,
+                    resume=args.resume, scheduler=args.scheduler, quiet=args.quiet)
+    print(f"{rep['runs_stored']} runs stored ({rep['skipped_runs']} resumed, "
+          f"{rep['retried']} retries, {rep['failed_runs']} failed) in "
+          f"{rep.get('wall_s', 0.0):.1f} s; summary: {rep['out']}/summary.html")
+    return EXIT_FAILED if rep["failed_runs"] else 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
@@ -94,6 +113,19 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--quick", action="store_true", help="shorter runs (for tests)")
     rp.add_argument("--quiet", action="store_true", help="no progress output")
     rp.set_defaults(func=_cmd_reproduce)
+
+    st = sub.add_parser("study", help="seeded Monte Carlo over a grid (resumable, parallel)",
+                        description="Run a study file (or a shipped study): every cell of the "
+                                    "grid for every seed, results kept in SQLite, summary with "
+                                    "confidence intervals and paired comparisons.")
+    st.add_argument("study", nargs="?", help="study .toml or shipped study name")
+    st.add_argument("--out", help="output folder (default: results/studies/<name>)")
+    st.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    st.add_argument("--resume", action="store_true", help="continue an interrupted study")
+    st.add_argument("--scheduler", help="Dask scheduler address (needs ltsmc[dask])")
+    st.add_argument("--quiet", action="store_true", help="no progress output")
+    st.add_argument("--list", action="store_true", help="list the shipped studies")
+    st.set_defaults(func=_cmd_study)
 
     b = sub.add_parser("bench", help="measure simulation speed against baselines")
     b.add_argument("--json", action="store_true", help="print one JSON object")

@@ -69,7 +69,7 @@ class Scenario:
     resolved: dict[str, Any]
 
     def run(self, runs: list[int] | None = None, engine_name: str = "fast",
-            record_every: int | None = None) -> Trajectory:
+            record_every: int | None = None, threads: int | None = None) -> Trajectory:
         """Simulate this scenario (all ``batch`` runs unless ``runs`` is given)."""
         s = self.simulation
         return simulate(
@@ -78,7 +78,7 @@ class Scenario:
             batch=s.batch, seed=s.seed, runs=runs, uncertainty=self.uncertainty,
             record_every=s.record_every if record_every is None else record_every,
             engine_name=engine_name,  # type: ignore[arg-type]
-            info={"scenario": self.resolved, "scenario_name": self.name})
+            info={"scenario": self.resolved, "scenario_name": self.name}, threads=threads)
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.resolved)

@@ -1,0 +1,203 @@
+"""Running a study: one task function, three ways to execute it.
+
+A task simulates a chunk of runs of one cell and returns their rows; it depends only on
+(study definition, cell, run indices), so any executor (in process, local processes, a
+Dask cluster) gives the same rows.  Rows are written by the coordinating process only, one
+transaction per task.  A task that fails is retried; if it keeps failing its runs are
+stored with status "failed" and the error, and the study reports it.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..metrics import METRIC_FIELDS, compute_metrics
+from ..simulate import SimulationError
+from .spec import Study, parse_study
+from .store import Store
+
+__all__ = ["run_task", "execute", "StudyReport"]
+
+RETRIES = 2
+_CACHE: dict[str, Study] = {}
+
+
+def _study(table: dict) -> Study:
+    key = json.dumps(table, sort_keys=True)
+    if key not in _CACHE:
+        _CACHE.clear()
+        _CACHE[key] = parse_study(table)
+    return _CACHE[key]
+
+
+def _rows(study: Study, cell: int, runs: list[int], metrics, status: list[str],
+          errors: list[str | None], wall: float) -> list[dict[str, Any]]:
+    c = study.cells[cell]
+    params = json.dumps(c.params, sort_keys=True)
+    out = []
+    for b, run in enumerate(runs):
+        row = {"study": study.name, "cell": cell, "params": params, "run": run,
+               "seed": study.seed, "status": status[b], "error": errors[b],
+               "wall_s": wall / len(runs)}
+        for m in METRIC_FIELDS:
+            vals = getattr(metrics, m)[b] if metrics is not None else [np.nan] * 3
+            for j in range(3):
+                row[f"{m}_j{j + 1}"] = float(vals[j])
+        out.append(row)
+    return out
+
+
+def run_task(table: dict, cell: int, runs: list[int], threads: int | None = 1
+             ) -> list[dict[str, Any]]:
+    """Simulate runs ``runs`` of cell ``cell`` and return one row per run.
+
+    A run that diverges is stored with status "diverged" (its metrics NaN); the other runs
+    of the chunk are unaffected.
+    """
+    study = _study(table)
+    sc = study.cells[cell].scenario
+    t0 = time.perf_counter()
+    try:
+        traj = sc.run(runs=runs, threads=threads)
+        return _rows(study, cell, runs, compute_metrics(traj), ["ok"] * len(runs),
+                     [None] * len(runs), time.perf_counter() - t0)
+    except SimulationError:
+        pass
+    out = []
+    for r in runs:  # find the diverging runs one by one
+        t1 = time.perf_counter()
+        try:
+            m = compute_metrics(sc.run(runs=[r], threads=1))
+            out += _rows(study, cell, [r], m, ["ok"], [None], time.perf_counter() - t1)
+        except SimulationError as err:
+            out += _rows(study, cell, [r], None, ["diverged"], [str(err)],
+                         time.perf_counter() - t1)
+    return out
+
+
+class StudyReport(dict):
+    """Counts of what an execution did: tasks run, skipped, retried, failed."""
+
+
+def _progress(total: int, quiet: bool):
+    from tqdm import tqdm
+    return tqdm(total=total, unit="run", disable=quiet or not sys.stderr.isatty(),
+                dynamic_ncols=True, smoothing=0.1)
+
+
+def execute(study: Study, store: Store, workers: int = 1, scheduler: str | None = None,
+            quiet: bool = False, log: Callable[[str], None] | None = None) -> StudyReport:
+    """Run every task not yet in ``store``; write each finished task in one transaction."""
+    log = log or (lambda msg: None if quiet else print(msg, file=sys.stderr, flush=True))
+    done = store.done()
+    pending = [(c, [r for r in runs if (c, r) not in done]) for c, runs in study.tasks()]
+    pending = [(c, runs) for c, runs in pending if runs]
+    skipped = study.n_runs - sum(len(r) for _, r in pending)
+    report = StudyReport(tasks=len(pending), skipped_runs=skipped, retried=0, failed_runs=0)
+    if skipped:
+        log(f"resuming: {skipped} of {study.n_runs} runs already stored")
+    if not pending:
+        return report
+    bar = _progress(sum(len(r) for _, r in pending), quiet)
+    t_start = time.time()
+
+    def finish(rows: list[dict]) -> None:
+        store.write(rows)
+        bar.update(len(rows))
+
+    def give_up(cell: int, runs: list[int], err: BaseException) -> None:
+        msg = f"{type(err).__name__}: {err}"
+        store.write(_rows(study, cell, runs, None, ["failed"] * len(runs), [msg] * len(runs), 0.0))
+        store.event(time.time(), "failed", f"cell {cell} runs {runs[0]}-{runs[-1]}: {msg}")
+        report["failed_runs"] += len(runs)
+        log(f"task cell {cell} runs {runs[0]}-{runs[-1]} failed after {RETRIES} retries: {msg}")
+
+    try:
+        if scheduler:
+            _run_dask(study, pending, scheduler, finish, give_up, report, store, log)
+        elif workers <= 1:
+            for cell, runs in pending:
+                for attempt in range(RETRIES + 1):
+                    try:
+                        finish(run_task(study.table, cell, runs, threads=None))
+                        break
+                    except Exception as err:  # noqa: BLE001 - reported, retried, stored
+                        if attempt == RETRIES:
+                            give_up(cell, runs, err)
+                        else:
+                            report["retried"] += 1
+                            store.event(time.time(), "retry", f"cell {cell}: {err}")
+        else:
+            _run_pool(study, pending, workers, finish, give_up, report, store, log)
+    finally:
+        bar.close()
+    report["wall_s"] = time.time() - t_start
+    return report
+
+
+def _run_pool(study, pending, workers, finish, give_up, report, store, log) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    attempts = {i: 0 for i in range(len(pending))}
+    queue = list(range(len(pending)))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    running: dict[Any, int] = {}
+    try:
+        while queue or running:
+            while queue and len(running) < 2 * workers:
+                i = queue.pop(0)
+                cell, runs = pending[i]
+                running[pool.submit(run_task, study.table, cell, runs, 1)] = i
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            broken = False
+            for fut in finished:
+                i = running.pop(fut)
+                try:
+                    finish(fut.result())
+                except Exception as err:  # noqa: BLE001 - a worker died or raised
+                    broken |= "BrokenProcessPool" in type(err).__name__
+                    attempts[i] += 1
+                    if attempts[i] > RETRIES:
+                        give_up(*pending[i], err)
+                    else:
+                        report["retried"] += 1
+                        store.event(time.time(), "retry", f"task {i}: {type(err).__name__}: {err}")
+                        log(f"retrying task {i} ({type(err).__name__}: {err})")
+                        queue.append(i)
+            if broken:  # the pool cannot take work any more: requeue and start a new one
+                queue.extend(running.values())
+                running.clear()
+                pool.shutdown(wait=False, cancel_futures=True)
+                pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_dask(study, pending, scheduler, finish, give_up, report, store, log) -> None:
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        from .._validation import ParameterError
+        raise ParameterError("scheduler", "needs dask.distributed: pip install 'ltsmc[dask]'",
+                             scheduler) from None
+    with Client(scheduler) as client:
+        futures = {client.submit(run_task, study.table, cell, runs, 1, pure=False,
+                                 retries=RETRIES): (cell, runs) for cell, runs in pending}
+        for fut in as_completed(futures):
+            cell, runs = futures[fut]
+            try:
+                finish(fut.result())
+            except Exception as err:  # noqa: BLE001 - dask already retried it
+                give_up(cell, runs, err)
+
+
+def study_paths(out: Path) -> dict[str, Path]:
+    return {"db": out / "study.sqlite", "csv": out / "runs.csv", "summary_md": out / "summary.md",
+            "summary_html": out / "summary.html", "figures": out / "figures"}

@@ -1,0 +1,42 @@
+"""``ltsmc study``: load, execute (resumable), analyse, write the outputs."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..experiments.outputs import dumps_json
+from ..experiments.reproduce import _csv
+from ..trajectory import atomic_write_text
+from .analysis import StudyData, cell_table, summarize
+from .execute import execute, study_paths
+from .spec import load_study, resolve_study_arg
+from .store import Store
+
+__all__ = ["run_study"]
+
+
+def run_study(arg: str, out: Path | None = None, workers: int = 1, resume: bool = False,
+              scheduler: str | None = None, quiet: bool = False) -> dict:
+    """Run (or resume) a study and write ``study.sqlite``, ``runs.csv``, ``cells.csv``,
+    ``summary.md``, ``summary.html`` and ``figures/`` under ``out``."""
+    study = load_study(resolve_study_arg(arg))
+    out = Path(out) if out else Path("results") / "studies" / study.name
+    paths = study_paths(out)
+    store = Store(paths["db"])
+    try:
+        store.bind(study.name, study.digest(), study.table, resume)
+        report = execute(study, store, workers=workers, scheduler=scheduler, quiet=quiet)
+        rows = store.rows()
+        atomic_write_text(paths["csv"], store.to_csv())
+        stats = cell_table(StudyData.from_rows(study, rows))
+        atomic_write_text(out / "cells.csv", _csv(stats, list(stats[0])))
+        doc = summarize(study, rows, store.events(), out)
+        atomic_write_text(paths["summary_md"], doc.markdown())
+        atomic_write_text(paths["summary_html"], doc.html())
+        report.update(out=str(out), runs_stored=len(rows))
+        atomic_write_text(out / "execution.json", dumps_json({**report, "at": time.time(),
+                                                              "study": study.table["name"]}))
+        return dict(report)
+    finally:
+        store.close()

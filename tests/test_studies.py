@@ -1,0 +1,216 @@
+"""Studies: kill and resume, executors agree, validation, statistics, retries."""
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ltsmc.cli import main
+from ltsmc.studies import describe, paired, parse_study, run_study
+from ltsmc.studies import execute as ex
+from ltsmc.studies.store import METRIC_COLUMNS, Store
+from ltsmc._validation import ParameterError
+
+SMALL = """
+name = "small"
+base = "paper-smc-noise"
+seeds = {seeds}
+chunk = {chunk}
+[set]
+"simulation.duration" = {duration}
+[grid]
+"controller.type" = ["smc", "ltsmc"]
+"uncertainty.type" = ["none", "tolerance"]
+"""
+
+
+def _write(tmp_path: Path, seeds=6, chunk=2, duration=1.5, name="s.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(SMALL.format(seeds=seeds, chunk=chunk, duration=duration))
+    return p
+
+
+def _results(out: Path) -> list[tuple]:
+    """Every stored row without its timing, in a fixed order."""
+    con = sqlite3.connect(out / "study.sqlite")
+    cols = ["cell", "run", "params", "seed", "status", *METRIC_COLUMNS]
+    rows = con.execute(f"SELECT {', '.join(cols)} FROM runs ORDER BY cell, run").fetchall()
+    con.close()
+    return rows
+
+
+def test_one_and_two_workers_and_dask_give_identical_results(tmp_path):
+    study = _write(tmp_path)
+    r1 = run_study(str(study), tmp_path / "w1", workers=1, quiet=True)
+    r2 = run_study(str(study), tmp_path / "w2", workers=2, quiet=True)
+    assert r1["runs_stored"] == r2["runs_stored"] == 24
+    a, b = _results(tmp_path / "w1"), _results(tmp_path / "w2")
+    assert a == b and len(a) == 24
+    from dask.distributed import LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster:
+        run_study(str(study), tmp_path / "dask", scheduler=cluster.scheduler_address, quiet=True)
+    assert _results(tmp_path / "dask") == a
+    # the uncertain cells really use other plants, and pairs share the same noise
+    assert {r[4] for r in a} == {"ok"}
+    by_cell = {}
+    for r in a:
+        by_cell.setdefault(r[0], []).append(r)
+    assert by_cell[0][0][5:] != by_cell[1][0][5:]
+
+
+def test_killed_study_resumes_without_losing_or_duplicating_runs(tmp_path):
+    study = _write(tmp_path, seeds=120, chunk=2, duration=3.0)
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "ltsmc.cli", "study", str(study), "--out",
+                             str(killed), "--quiet"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    db = killed / "study.sqlite"
+    deadline = time.time() + 120
+    n = 0
+    while time.time() < deadline and proc.poll() is None:
+        if db.exists():
+            try:
+                con = sqlite3.connect(db, timeout=0.1)
+                n = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+                con.close()
+            except sqlite3.OperationalError:
+                n = 0
+            if n >= 20:
+                break
+        time.sleep(0.01)
+    assert proc.poll() is None, "the study finished before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = _results(killed)
+    assert 20 <= len(partial) < 480
+    assert len(partial) % 2 == 0  # whole chunks only: a chunk is one transaction
+    # without --resume the store refuses to mix; with it, the study completes
+    assert main(["study", str(study), "--out", str(killed), "--quiet"]) == 2
+    rep = run_study(str(study), killed, resume=True, quiet=True)
+    assert rep["skipped_runs"] == len(partial)
+    full = tmp_path / "full"
+    run_study(str(study), full, quiet=True)
+    resumed, reference = _results(killed), _results(full)
+    assert len(resumed) == 480 and len({(r[0], r[1]) for r in resumed}) == 480
+    assert resumed == reference  # bit-identical metrics
+
+
+def test_a_failing_task_is_retried_and_a_persistent_failure_is_reported(tmp_path, monkeypatch):
+    study = _write(tmp_path, seeds=4, chunk=2, duration=1.0)
+    real = ex.run_task
+    calls = {"n": 0}
+
+    def flaky(table, cell, runs, threads=1):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise RuntimeError("worker lost")
+        return real(table, cell, runs, threads)
+
+    monkeypatch.setattr(ex, "run_task", flaky)
+    rep = run_study(str(study), tmp_path / "flaky", quiet=True)
+    assert rep["retried"] == 1 and rep["failed_runs"] == 0 and rep["runs_stored"] == 16
+
+    def broken(table, cell, runs, threads=1):
+        if cell == 3:
+            raise RuntimeError("always fails")
+        return real(table, cell, runs, threads)
+
+    monkeypatch.setattr(ex, "run_task", broken)
+    rep = run_study(str(study), tmp_path / "broken", quiet=True)
+    assert rep["failed_runs"] == 4
+    store = Store(tmp_path / "broken" / "study.sqlite")
+    failed = [r for r in store.rows() if r["status"] == "failed"]
+    assert len(failed) == 4 and all("always fails" in r["error"] for r in failed)
+    assert any(e[1] == "failed" for e in store.events())
+    store.close()
+    assert "failed" in (tmp_path / "broken" / "summary.md").read_text()
+
+
+def test_summary_and_exports(tmp_path):
+    study = _write(tmp_path)
+    run_study(str(study), tmp_path / "o", quiet=True)
+    md = (tmp_path / "o" / "summary.md").read_text()
+    assert "Paired comparison: LTSMC − SMC" in md and "Robustness" in md and "## Answer" in md
+    html = (tmp_path / "o" / "summary.html").read_text()
+    assert html.count("data:image/png;base64,") >= 3
+    csv_text = (tmp_path / "o" / "runs.csv").read_text().splitlines()
+    assert len(csv_text) == 25 and "rms_ss_j1" in csv_text[0]
+    assert (tmp_path / "o" / "cells.csv").exists()
+
+
+BAD = [
+    ('name = "x"\nbase = "paper-smc"\nseeds = 0\n', "seeds: must be an integer >= 1"),
+    ('name = "x"\nbase = "paper-smc"\nchunk = 1.5\n', "chunk"),
+    ('name = "x"\nbase = "nope"\n', "scenario"),
+    ('name = "x"\nbase = "paper-smc"\ncolour = 1\n', "study.colour: unknown key"),
+    ('name = "x"\nbase = "paper-smc"\n[grid]\n"controller.K" = 5\n', "grid.controller.K: must be a non-empty list"),
+    ('name = "x"\nbase = "paper-smc"\n[grid]\n"controller.K" = []\n', "grid.controller.K"),
+    ('name = "x"\nbase = "paper-smc"\n[grid]\n"controller.K" = [1, -2]\n', "grid.controller.K: must be > 0"),
+    ('name = "x"\nbase = "paper-smc"\n[grid]\n"controller.type" = ["smc", "pid"]\n', "grid.controller.type"),
+    ('name = "x"\nbase = "paper-smc"\n[grid]\n"controller.K_alpha" = [0.5]\n', "grid.controller.K_alpha: unknown key"),
+    ('name = "x"\nbase = "paper-smc"\n[grid]\n"controller.K" = [1, 1]\n', "must not repeat"),
+    ('name = "x"\nbase = "paper-smc"\n[set]\n"simulation.substeps" = 0\n', "set.simulation.substeps"),
+    ('base = "paper-smc"\n', "name"),
+]
+
+
+@pytest.mark.parametrize("text, expected", BAD, ids=[b[1].split(":")[0] for b in BAD])
+def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, expected):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    assert main(["study", str(p), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and expected in err
+
+
+def test_changed_study_definition_is_refused_on_resume(tmp_path):
+    a = _write(tmp_path, seeds=2, chunk=2, duration=1.0, name="a.toml")
+    run_study(str(a), tmp_path / "o", quiet=True)
+    b = _write(tmp_path, seeds=2, chunk=2, duration=1.5, name="b.toml")
+    b.write_text(b.read_text().replace('name = "small"', 'name = "small"'))
+    with pytest.raises(ParameterError, match="different study"):
+        run_study(str(b), tmp_path / "o", resume=True, quiet=True)
+
+
+def test_confidence_interval_coverage_on_synthetic_data():
+    rng = np.random.default_rng(2024)
+    mu, n, reps = 3.0, 20, 2000
+    hits = 0
+    for _ in range(reps):
+        d = describe(rng.normal(mu, 2.0, n))
+        hits += d["ci_lo"] <= mu <= d["ci_hi"]
+    cover = hits / reps
+    se = np.sqrt(0.95 * 0.05 / reps)
+    assert abs(cover - 0.95) < 4 * se, cover
+    d = describe([1.0, 2.0, np.nan, 3.0])
+    assert d["n"] == 3 and d["mean"] == 2.0 and d["median"] == 2.0 and d["std"] == 1.0
+
+
+def test_paired_comparison_detects_a_known_shift_only():
+    rng = np.random.default_rng(7)
+    a = rng.normal(0, 1, 200)
+    noise = rng.normal(0, 0.1, 200)
+    shifted = paired(a, a - 0.05 + noise)
+    assert shifted["ci_hi"] < 0 and shifted["p_wilcoxon"] < 1e-3 and shifted["frac_b_lower"] > 0.6
+    same = paired(a, a + noise)
+    assert same["ci_lo"] < 0 < same["ci_hi"] and same["p_wilcoxon"] > 0.01
+
+
+def test_shipped_study_parses_with_its_four_cells():
+    from ltsmc.studies.spec import load_study, resolve_study_arg
+    s = load_study(resolve_study_arg("paper-robustness"))
+    assert s.seeds == 200 and len(s.cells) == 4 and s.n_runs == 800
+    kinds = {(c.params["controller.type"], c.params["uncertainty.type"]) for c in s.cells}
+    assert kinds == {("smc", "none"), ("smc", "tolerance"), ("ltsmc", "none"),
+                     ("ltsmc", "tolerance")}
+    assert s.cells[2].scenario.controller.switching == "sign"
+    assert s.cells[0].scenario.disturbance.rms == 2.0
+    assert json.loads(json.dumps(s.table)) == s.table
