@@ -21,6 +21,7 @@ import hashlib
 import os
 from contextlib import contextmanager
 from pathlib import Path
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -154,22 +155,52 @@ def _fast_loop_py(law_id, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_
                 break
 
 
-# positions (after law_id) of the arguments of ``run_reference`` with a leading run axis:
-# noise, q0, qd0, st0, Q, QD, TAU, D, DG, fail
-_PER_RUN = (6, 11, 12, 13, 16, 17, 18, 19, 20, 21)
-_MAYBE_PER_RUN = (0, 2)  # gains and plant params: 1 row shared, or one row per run
-
-
 with _versioned_numba_cache():
     _fast_loop = numba.njit(cache=True, nogil=True)(_fast_loop_py)
 
 
-def run_fast(law_id, *args, threads: int = 1) -> None:
-    """Compiled execution of the loop: ``law_id`` (see ``LAW_IDS``), then the arguments of
-    :func:`run_reference`.  With ``threads > 1`` the runs are split into contiguous blocks
-    simulated in parallel (the kernel releases the GIL); runs are independent, so the
-    result is identical to one thread."""
-    n_runs = args[11].shape[0]
+class LoopArgs(NamedTuple):
+    """Everything the loop needs, in the order of :func:`run_reference`'s arguments."""
+
+    G: np.ndarray          # gains (1 or B, n_gains)
+    ph: np.ndarray         # nominal params (n_params,)
+    P: np.ndarray          # plant params (1 or B, n_params)
+    R: np.ndarray          # reference (n_samples, 3), and its derivatives:
+    RD: np.ndarray
+    RDD: np.ndarray
+    noise: np.ndarray      # held disturbance (B, n_held, 3)
+    ratio: int
+    dt: float
+    substeps: int
+    rec_every: int
+    q0: np.ndarray         # (B, 3)
+    qd0: np.ndarray        # (B, 3)
+    st0: np.ndarray        # (B, n_state)
+    qmax: float
+    qdmax: float
+    Q: np.ndarray          # outputs (B, n_rec, 3) ...
+    QD: np.ndarray
+    TAU: np.ndarray
+    D: np.ndarray
+    DG: np.ndarray         # (B, n_rec, n_diag)
+    fail: np.ndarray       # (B, 2)
+
+    def runs(self, lo: int, hi: int) -> "LoopArgs":
+        """The same loop restricted to runs lo..hi-1 (views: outputs land in place)."""
+        per_run = {"noise", "q0", "qd0", "st0", "Q", "QD", "TAU", "D", "DG", "fail"}
+        shared_or_per_run = {"G", "P"}  # one row shared by all runs, or one per run
+        return LoopArgs(*(
+            v[lo:hi] if k in per_run or (k in shared_or_per_run and v.shape[0] > 1) else v
+            for k, v in self._asdict().items()))
+
+
+def run_fast(law_id: int, args: LoopArgs, threads: int = 1) -> None:
+    """Compiled execution of the loop for the law ``law_id`` (see ``LAW_IDS``).
+
+    With ``threads > 1`` the runs are split into contiguous blocks simulated in parallel
+    (the kernel releases the GIL); runs are independent, so the result is identical to one
+    thread."""
+    n_runs = args.q0.shape[0]
     threads = max(1, min(int(threads), n_runs))
     if threads == 1:
         _fast_loop(law_id, *args)
@@ -177,18 +208,10 @@ def run_fast(law_id, *args, threads: int = 1) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
     bounds = np.linspace(0, n_runs, threads + 1).round().astype(int)
-
-    def block(lo: int, hi: int) -> None:
-        sub = list(args)
-        for i in _PER_RUN:
-            sub[i] = args[i][lo:hi]
-        for i in _MAYBE_PER_RUN:
-            if args[i].shape[0] > 1:
-                sub[i] = args[i][lo:hi]
-        _fast_loop(law_id, *sub)
-
     with ThreadPoolExecutor(threads) as pool:
-        for f in [pool.submit(block, lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:])]:
+        futures = [pool.submit(lambda a: _fast_loop(law_id, *a), args.runs(lo, hi))
+                   for lo, hi in zip(bounds[:-1], bounds[1:])]
+        for f in futures:
             f.result()
 
 

@@ -169,13 +169,14 @@ def simulate(
     Q, QD, TAU, D = (np.full((n_runs, n_rec, 3), np.nan) for _ in range(4))
     DG = np.full((n_runs, n_rec, controller.diagnostics_size()), np.nan)
     fail = np.full((n_runs, 2), -1, dtype=np.int64)
-    args = (G, ph, P, R, RD, RDD, noise, ratio, control_dt, substeps, record_every,
-            q0, qd0, st0, float(q_max), float(qd_max), Q, QD, TAU, D, DG, fail)
+    args = engine.LoopArgs(G, ph, P, R, RD, RDD, noise, ratio, control_dt, substeps,
+                           record_every, q0, qd0, st0, float(q_max), float(qd_max), Q, QD,
+                           TAU, D, DG, fail)
     law_id = getattr(controller, "law_id", None)
     if engine_name == "fast" and law_id is not None:
         if threads is None:
             threads = min(os.cpu_count() or 1, max(1, n_runs // 8))
-        engine.run_fast(law_id, *args, threads=threads)
+        engine.run_fast(law_id, args, threads=threads)
         used = "fast"
     else:
         engine.run_reference(type(controller).law, *args)
