@@ -46,7 +46,7 @@ BAD = [
     ("[robot]\nmodel = \"kuka\"\n", "robot.model"),
     ("[uncertainty]\ntype = \"tolerance\"\nfactor = -1\n", "uncertainty.factor"),
     ("[uncertainty]\ntype = \"gaussian\"\n", "uncertainty.type"),
-    ("[uncertainty]\npayload = 2.0\n", "uncertainty.payload"),
+    ("[uncertainty]\npayload = -2.0\n", "uncertainty.payload: must be >= 0"),
     ("colour = \"red\"\n", "scenario.colour: unknown key"),
     ("[controller\nphi = 1\n", "toml:"),
 ]

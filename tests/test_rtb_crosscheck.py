@@ -22,7 +22,8 @@ PUB = Puma560Constants.published()
 GEAR = (-62.6111, 107.815, -53.7063, 76.0364, 71.923, 76.686)
 
 
-def akb_link_level_arm(izz3: float = 0.066, corke_jm: bool = False) -> "DHRobot":
+def akb_link_level_arm(izz3: float = 0.066, corke_jm: bool = False, payload: float = 0.0
+                       ) -> "DHRobot":
     """Spec §3.1 frames and §8.2 link data.  By default Jm = Im / G^2, so that the toolbox's
     reflected motor inertia equals AKB's identified Im exactly (spec §7.6); with
     ``corke_jm`` the motor inertias of ``mdl_puma560akb`` (as in the spec's §8.2 tables)."""
@@ -38,6 +39,14 @@ def akb_link_level_arm(izz3: float = 0.066, corke_jm: bool = False) -> "DHRobot"
            (0, 0, 0.032)]
     inertia = [(0, 0, 0.35), (0.13, 0.524, 0.539), (0.066, 0.0125, izz3),
                (1.8e-3, 1.8e-3, 1.3e-3), (0.3e-3, 0.3e-3, 0.4e-3), (0.15e-3, 0.15e-3, 0.04e-3)]
+    if payload:
+        # a point mass at the origin of frame 6, which is the wrist centre with the wrist
+        # locked: combine it with link 6 (new COM on its z axis, parallel-axis theorem)
+        m6, rz6 = mass[5], com[5][2]
+        cz = m6 * rz6 / (m6 + payload)
+        ixx = inertia[5][0] + m6 * (rz6 - cz) ** 2 + payload * cz**2
+        mass[5], com[5] = m6 + payload, (0, 0, cz)
+        inertia[5] = (ixx, ixx, inertia[5][2])
     links = [RevoluteMDH(alpha=al, a=a, d=d, m=m, r=list(r), I=[*I, 0, 0, 0], Jm=j, G=g,
                          B=0.0, Tc=[0.0, 0.0])
              for (al, a, d), m, r, I, j, g in zip(geo, mass, com, inertia, jm, GEAR)]
@@ -154,3 +163,22 @@ def test_published_constants_differ_as_documented(samples, toolbox):
                               - Puma560(fitted).gravity(q))).max()
     assert gap(pub) == pytest.approx(0.79, abs=0.01)
     assert gap(Puma560(PUB.with_overrides(I3=1.602))) < 0.01
+
+
+@pytest.mark.parametrize("mass", [0.5, 2.5])
+def test_payload_at_the_wrist_centre_matches_rne(samples, mass):
+    """The payload increments of the lumped constants equal what the recursive Newton-Euler
+    model of the same arm with the mass added gives: M, G and full torques."""
+    q, qd, qdd = samples
+    n = 100
+    q, qd, qdd = q[:n], qd[:n], qdd[:n]
+    without = _toolbox((q, qd, qdd))
+    with_p = _toolbox((q, qd, qdd), payload=mass)
+    ours0, ours1 = Puma560(PUB), Puma560(PUB.with_payload(mass))
+    np.testing.assert_allclose(ours1.mass_matrix(q) - ours0.mass_matrix(q),
+                               with_p[0] - without[0], atol=1e-12)
+    np.testing.assert_allclose(ours1.gravity(q) - ours0.gravity(q), with_p[1] - without[1],
+                               atol=1e-11)
+    np.testing.assert_allclose(ours1.inverse_dynamics(q, qd, qdd) - ours0.inverse_dynamics(q, qd, qdd),
+                               with_p[2] - without[2], atol=1e-11)
+    assert np.abs(with_p[2] - without[2]).max() > 0.1 * mass  # the payload matters

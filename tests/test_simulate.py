@@ -194,3 +194,15 @@ def test_plant_mismatch_uses_the_plant_not_the_nominal_model():
     analytic = 5 * (1 + 10 * t) * np.exp(-10 * t)
     np.testing.assert_allclose(same.e[0, 1000:], analytic[:, None] * np.ones(3), atol=2e-2)
     assert np.abs(same.e[0, -1]).max() < 1e-5
+
+
+def test_payload_changes_the_plant_not_the_controller():
+    from ltsmc.experiments import parse_scenario
+    base = {"simulation": {"duration": 2.0}, "controller": {"type": "computed-torque"}}
+    a = parse_scenario(base).run()
+    b = parse_scenario({**base, "uncertainty": {"payload": 2.0}}).run()
+    from ltsmc.models.puma560 import PARAM_NAMES
+    assert b.plant_params[0][PARAM_NAMES.index("I3")] == pytest.approx(
+        1.38 + 2.0 * 0.4318**2)
+    np.testing.assert_array_equal(a.tau[0, 0], b.tau[0, 0])  # same controller at t = 0
+    assert np.abs(a.q - b.q).max() > 1e-4                     # a heavier arm moves differently

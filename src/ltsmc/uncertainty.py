@@ -10,7 +10,7 @@ import numpy as np
 from ._validation import ParameterError, positive
 from .models import Puma560Constants
 
-__all__ = ["Uncertainty", "NoUncertainty", "Tolerance", "Scale"]
+__all__ = ["Uncertainty", "NoUncertainty", "Tolerance", "Scale", "WithPayload"]
 
 
 @runtime_checkable
@@ -54,8 +54,17 @@ class Scale:
         return constants.scaled(self.factor)
 
 
-def no_payload(payload: float) -> None:
-    """Payload at the wrist is not supported by the lumped model yet."""
-    if payload != 0.0:
-        raise ParameterError("payload", "is not supported yet by the puma560 model (use 0)",
-                             payload)
+@dataclass(frozen=True)
+class WithPayload:
+    """Another uncertainty, then a point mass (kg) at the wrist centre of the plant only:
+    the controller's nominal model does not know the payload."""
+
+    inner: Uncertainty
+    mass: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.mass, (int, float)) and 0 <= self.mass < float("inf")):
+            raise ParameterError("payload", "must be >= 0 and finite (kg)", self.mass)
+
+    def apply(self, constants: Puma560Constants, rng: np.random.Generator) -> Puma560Constants:
+        return self.inner.apply(constants, rng).with_payload(self.mass)

@@ -25,7 +25,7 @@ from ..models import Puma560, Puma560Constants
 from ..references import Quintic, Reference, Sine, Step
 from ..simulate import n_samples_for, simulate
 from ..trajectory import Trajectory
-from ..uncertainty import NoUncertainty, Scale, Tolerance, Uncertainty, no_payload
+from ..uncertainty import NoUncertainty, Scale, Tolerance, Uncertainty, WithPayload
 
 __all__ = ["Scenario", "Simulation", "load_scenario", "parse_scenario", "shipped_scenarios",
            "shipped_scenario_path", "resolve_scenario_arg"]
@@ -259,15 +259,19 @@ def _uncertainty(t: dict) -> tuple[Uncertainty, dict]:
     _check_keys("uncertainty", t, {"type", "factor", "payload"} if kind != "none"
                 else {"type", "payload"})
     payload = finite("uncertainty.payload", t.get("payload", 0.0))
-    try:
-        no_payload(payload)
-    except ParameterError as err:
-        raise err.prefixed("uncertainty") from None
+    if payload < 0:
+        raise ParameterError("uncertainty.payload", "must be >= 0 (kg at the wrist centre)",
+                             t.get("payload"))
     if kind == "none":
-        return NoUncertainty(), {"type": "none"}
-    cls = Tolerance if kind == "tolerance" else Scale
-    unc = _build("uncertainty", cls, {"factor": t.get("factor", 1.0)})
-    return unc, {"type": kind, "factor": unc.factor}
+        unc, resolved = NoUncertainty(), {"type": "none"}
+    else:
+        cls = Tolerance if kind == "tolerance" else Scale
+        unc = _build("uncertainty", cls, {"factor": t.get("factor", 1.0)})
+        resolved = {"type": kind, "factor": unc.factor}
+    if payload > 0:
+        unc = WithPayload(unc, payload)
+    resolved["payload"] = payload
+    return unc, resolved
 
 
 def parse_scenario(data: dict[str, Any]) -> Scenario:

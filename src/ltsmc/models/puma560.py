@@ -45,6 +45,10 @@ from . import _puma560_formulas as F
 
 __all__ = ["Puma560", "Puma560Constants", "POSES"]
 
+#: Geometry of the wrist centre (m), modified-DH table of the model spec §3.1.
+A2, A3, D23, D4 = 0.4318, -0.0203, 0.2435 - 0.0934, 0.4331
+GRAVITY = 9.81  # m/s^2, as in AKB's gravity constants
+
 #: Named poses (rad), AKB joint convention.
 POSES: dict[str, tuple[float, float, float]] = {
     "zero": (0.0, 0.0, 0.0),          # "L" shape: upper arm horizontal, forearm up
@@ -164,6 +168,28 @@ class Puma560Constants:
         tol = self.tolerances().as_array()
         p = self.as_array() + factor * tol * rng.uniform(-1.0, 1.0, size=tol.shape)
         return self.from_array(p)
+
+    def with_payload(self, mass: float) -> "Puma560Constants":
+        """These constants plus a point mass (kg) at the wrist centre (frame 4 origin).
+
+        The point mass lies at ``p(q)`` with horizontal reach ``rho = a2 c2 + a3 c23 +
+        d4 s23``, lateral offset ``d2 + d3`` and height ``z = -a2 s2 - a3 s23 + d4 c23``;
+        its inertia ``m J^T J`` and gravity ``m g dz/dq`` fall exactly on the explicit
+        model's basis, so the payload is an increment of the lumped constants (the same
+        increments as the link-level formulas of spec §8.5 with m_w += mass).  Verified
+        against roboticstoolbox's RNE in the test suite.
+        """
+        m = float(mass)
+        if not np.isfinite(m) or m < 0:
+            raise ParameterError("payload", "must be >= 0 and finite (kg)", mass)
+        inc = {
+            "I1": m * (D23**2 + A3**2), "I2": m * A2**2, "I3": m * A2**2,
+            "I4": m * D23 * A2, "I5": m * A2 * D4, "I6": m * (A3**2 + D4**2),
+            "I7": m * (D4**2 - A3**2), "I8": -m * D23 * D4, "I10": 2 * m * A3 * D4,
+            "I12": m * A2 * A3, "I13": m * D23 * A3,
+            "g1": -GRAVITY * A2 * m, "g2": -GRAVITY * D4 * m, "g4": -GRAVITY * A3 * m,
+        }
+        return replace(self, **{k: getattr(self, k) + v for k, v in inc.items()})
 
     def scaled(self, factor: float) -> "Puma560Constants":
         """All inertias (I*, Im*) multiplied by ``factor``; gravity constants unchanged."""
