@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from ltsmc.cli import main
-from ltsmc.studies import describe, paired, parse_study, run_study
+from ltsmc.studies import describe, paired, run_study
 from ltsmc.studies import execute as ex
 from ltsmc.studies.store import METRIC_COLUMNS, Store
 from ltsmc._validation import ParameterError

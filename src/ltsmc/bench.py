@@ -102,7 +102,7 @@ def run_bench(batch: int = 1000, duration: float = 10.0, with_rtb: bool = True,
     lin = {}
     for b, d in ((max(1, batch // 4), duration), (max(1, batch // 2), duration),
                  (batch, duration / 2)):
-        w = _timed(lambda: simulate(ctrl, duration=d, batch=b, **kw))
+        w = _timed(lambda b=b, d=d: simulate(ctrl, duration=d, batch=b, **kw))
         lin[f"batch={b},duration={d:g}"] = w / (b * d) * 1e3
     lin[f"batch={batch},duration={duration:g}"] = wall / (batch * duration) * 1e3
     say("wall ms per simulated run-second: " + ", ".join(f"{k}: {v:.3f}" for k, v in lin.items()))

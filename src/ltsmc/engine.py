@@ -60,15 +60,15 @@ def rk4_step(p, x0, x1, x2, v0, v1, v2, u0, u1, u2, h):
     """One classical RK4 step of ``q' = v, v' = M^-1 (u - N)`` with ``u`` held."""
     a10, a11, a12 = _accel(p, x1, x2, v0, v1, v2, u0, u1, u2)
     hh = 0.5 * h
-    y0, y1, y2 = x0 + hh * v0, x1 + hh * v1, x2 + hh * v2
+    y1, y2 = x1 + hh * v1, x2 + hh * v2  # q1 does not enter the dynamics
     w0, w1, w2 = v0 + hh * a10, v1 + hh * a11, v2 + hh * a12
     a20, a21, a22 = _accel(p, y1, y2, w0, w1, w2, u0, u1, u2)
     k20, k21, k22 = w0, w1, w2
-    y0, y1, y2 = x0 + hh * k20, x1 + hh * k21, x2 + hh * k22
+    y1, y2 = x1 + hh * k21, x2 + hh * k22
     w0, w1, w2 = v0 + hh * a20, v1 + hh * a21, v2 + hh * a22
     a30, a31, a32 = _accel(p, y1, y2, w0, w1, w2, u0, u1, u2)
     k30, k31, k32 = w0, w1, w2
-    y0, y1, y2 = x0 + h * k30, x1 + h * k31, x2 + h * k32
+    y1, y2 = x1 + h * k31, x2 + h * k32
     w0, w1, w2 = v0 + h * a30, v1 + h * a31, v2 + h * a32
     a40, a41, a42 = _accel(p, y1, y2, w0, w1, w2, u0, u1, u2)
     h6 = h / 6.0

@@ -16,13 +16,23 @@ import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from .trajectory import Trajectory  # noqa: E402
+from .trajectory import Trajectory, atomic_write_bytes  # noqa: E402
 
 __all__ = ["plot_signal", "joint_figure", "torque_figure", "diagnostics_figure",
-           "sensitivity_figure", "COLORS"]
+           "sensitivity_figure", "save_figure", "COLORS"]
 
 COLORS = {"reference": "0.35", "SMC": "tab:blue", "LTSMC": "tab:red"}
 _PALETTE = ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
+
+
+def save_figure(fig: Figure, path, dpi: int = 110):
+    """Write ``fig`` as a PNG atomically, close it, and return the path."""
+    import io
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
 
 
 def plot_signal(ax: Axes, traj: Trajectory, values: np.ndarray, label: str, color: str | None = None,

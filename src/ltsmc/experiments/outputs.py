@@ -13,7 +13,7 @@ from ..metrics import METRIC_FIELDS, StepMetrics, compute_metrics
 from ..trajectory import atomic_write_text
 from .scenario import Scenario
 
-__all__ = ["write_run", "run_metrics", "metrics_json", "dumps_json"]
+__all__ = ["write_run", "run_metrics", "metrics_json", "dumps_json", "csv_text"]
 
 CHUNK = 64
 
@@ -28,6 +28,21 @@ def _clean(x: Any) -> Any:
     if isinstance(x, (np.floating, np.integer)):
         return _clean(x.item())
     return x
+
+
+def csv_text(rows: list[dict], fields: list[str] | tuple[str, ...] | None = None) -> str:
+    """CSV with a header; NaN written as ``nan``, None as an empty cell."""
+    import csv
+    import io
+    if fields is None:
+        fields = list(rows[0]) if rows else []
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(fields), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
+                    for k, v in r.items()})
+    return buf.getvalue()
 
 
 def dumps_json(obj: Any) -> str:

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..metrics import StepMetrics
 from ..trajectory import Trajectory
-from .claims import CLAIMS, ClaimRow
+from .claims import ClaimRow
 from .document import Document
 from .scenario import Scenario
 

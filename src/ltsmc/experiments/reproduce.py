@@ -2,21 +2,16 @@
 
 from __future__ import annotations
 
-import csv
-import io
-import math
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
 from .. import plotting
 from ..metrics import StepMetrics, compute_metrics
-from ..trajectory import Trajectory, atomic_write_bytes, atomic_write_text
+from ..trajectory import Trajectory, atomic_write_text
 from .claims import evaluate_claims
-from .outputs import dumps_json
+from .outputs import csv_text, dumps_json
 from .report import build_report
 from .scenario import Scenario, load_scenario, shipped_scenario_path
 
@@ -63,14 +58,6 @@ def _say(progress: bool, msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
 
 
-def _save_fig(fig, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
-    return path
-
-
 def run_all(quick: bool, progress: bool, out: Path
             ) -> tuple[dict[str, Scenario], dict[str, Trajectory], dict[str, StepMetrics]]:
     names = list(dict.fromkeys(r.scenario for r in RUNS))
@@ -100,16 +87,6 @@ def _records(scenarios, metrics) -> list[dict]:
     return rows
 
 
-def _csv(rows: list[dict], fields: tuple[str, ...] | list[str]) -> str:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(fields), lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
-                    for k, v in r.items()})
-    return buf.getvalue()
-
-
 def make_figures(trajs: dict[str, Trajectory], fig_dir: Path) -> dict[str, Path]:
     p = {k: trajs[k] for k in ("paper-smc", "paper-ltsmc", "paper-smc-noise", "paper-ltsmc-noise")}
     clean = [("SMC", p["paper-smc"]), ("LTSMC", p["paper-ltsmc"])]
@@ -133,7 +110,7 @@ def make_figures(trajs: dict[str, Trajectory], fig_dir: Path) -> dict[str, Path]
     for g in ("K_alpha", "alpha_law", "SMC variants", "noise sample time", "control_dt"):
         groups.append((g, [(r.label, trajs[r.scenario]) for r in RUNS if r.group == g]))
     figs["sensitivity"] = plotting.sensitivity_figure(groups, "Sensitivity runs: |e(t)| per joint")
-    return {k: _save_fig(f, fig_dir / f"{k}.png") for k, f in figs.items()}
+    return {k: plotting.save_figure(f, fig_dir / f"{k}.png") for k, f in figs.items()}
 
 
 def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
@@ -142,7 +119,7 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     t0 = time.perf_counter()
     scenarios, trajs, metrics = run_all(quick, progress, out)
     rows = _records(scenarios, metrics)
-    atomic_write_text(out / "metrics.csv", _csv(rows, CSV_FIELDS))
+    atomic_write_text(out / "metrics.csv", csv_text(rows, CSV_FIELDS))
     atomic_write_text(out / "metrics.json", dumps_json({"fields": list(CSV_FIELDS),
                                                         "records": rows}))
     paper = {("no disturbance", "SMC"): metrics["paper-smc"],
@@ -150,8 +127,7 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
              ("40% disturbance", "SMC"): metrics["paper-smc-noise"],
              ("40% disturbance", "LTSMC"): metrics["paper-ltsmc-noise"]}
     claims = evaluate_claims(paper)
-    atomic_write_text(out / "claims.csv", _csv([c.as_dict() for c in claims],
-                                               list(claims[0].as_dict())))
+    atomic_write_text(out / "claims.csv", csv_text([c.as_dict() for c in claims]))
     _say(progress, "drawing figures ...")
     figures = make_figures(trajs, out / "figures")
     doc = build_report(scenarios, trajs, metrics, claims, figures, out, quick)

@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import math
 from dataclasses import dataclass
@@ -22,8 +21,7 @@ from scipy import stats
 from ..experiments.document import Document
 from ..experiments.report import fmt
 from ..metrics import METRIC_FIELDS
-from ..plotting import plt  # headless backend chosen there
-from ..trajectory import atomic_write_bytes
+from ..plotting import plt, save_figure  # headless backend chosen there
 from .spec import Study
 
 __all__ = ["describe", "paired", "StudyData", "summarize"]
@@ -105,14 +103,6 @@ def _dci(d: dict) -> str:
     return f"{fmt(d['mean_diff'])} [{fmt(d['ci_lo'])}, {fmt(d['ci_hi'])}]"
 
 
-def _save(fig, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
-    return path
-
-
 def _boxplots(data: StudyData, metric: str, path: Path) -> Path:
     cells = data.study.cells
     fig, axes = plt.subplots(1, 3, figsize=(13, 0.6 * len(cells) + 2.5), squeeze=False)
@@ -130,7 +120,7 @@ def _boxplots(data: StudyData, metric: str, path: Path) -> Path:
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{data.study.name}: {metric} over {data.study.seeds} seeds per cell")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=100)
 
 
 def _curves(data: StudyData, key: str, metric: str, path: Path) -> Path | None:
@@ -157,7 +147,7 @@ def _curves(data: StudyData, key: str, metric: str, path: Path) -> Path | None:
         axes[j].grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path, dpi=100)
 
 
 def cell_table(data: StudyData) -> list[dict]:

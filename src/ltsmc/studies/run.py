@@ -5,8 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..experiments.outputs import dumps_json
-from ..experiments.reproduce import _csv
+from ..experiments.outputs import csv_text, dumps_json
 from ..trajectory import atomic_write_text
 from .analysis import StudyData, cell_table, summarize
 from .execute import execute, study_paths
@@ -28,9 +27,9 @@ def run_study(arg: str, out: Path | None = None, workers: int = 1, resume: bool 
         store.bind(study.name, study.digest(), study.table, resume)
         report = execute(study, store, workers=workers, scheduler=scheduler, quiet=quiet)
         rows = store.rows()
-        atomic_write_text(paths["csv"], store.to_csv())
+        atomic_write_text(paths["csv"], csv_text(rows))
         stats = cell_table(StudyData.from_rows(study, rows))
-        atomic_write_text(out / "cells.csv", _csv(stats, list(stats[0])))
+        atomic_write_text(out / "cells.csv", csv_text(stats))
         doc = summarize(study, rows, store.events(), out)
         atomic_write_text(paths["summary_md"], doc.markdown())
         atomic_write_text(paths["summary_html"], doc.html())

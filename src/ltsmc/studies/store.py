@@ -7,8 +7,6 @@ The database is in WAL mode, which keeps committed rows safe if the process is k
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import sqlite3
@@ -89,15 +87,6 @@ class Store:
         names = [d[0] for d in cur.description]
         return [{k: (math.nan if v is None and k in METRIC_COLUMNS else v)
                  for k, v in zip(names, r)} for r in cur]
-
-    def to_csv(self) -> str:
-        rows = self.rows()
-        buf = io.StringIO()
-        if rows:
-            w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-            w.writeheader()
-            w.writerows(rows)
-        return buf.getvalue()
 
 
 def _sql(v: Any) -> Any:
