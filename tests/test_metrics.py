@@ -50,14 +50,21 @@ def test_never_rising_response_gives_nan():
 
 @pytest.mark.parametrize("zeta", [0.3, 0.7, 1.0, 2.0])
 def test_agrees_with_python_control_step_info(zeta):
+    """Our interpolated rise time against step_info's sample-based one (within a sample);
+    settling and overshoot come from step_info through a wrapper that must undo its
+    pitfalls: here the step starts at 2, goes down to -1, and the window starts at 3 s."""
     wn = 3.0
     sys = control.tf([wn**2], [1, 2 * zeta * wn, wn**2])
     t, y = control.step_response(sys, T)
     info = control.step_info(y, t, yfinal=1.0)
     dt = t[1] - t[0]
-    assert rise_time(t, y, 0, 1) == pytest.approx(info["RiseTime"], abs=dt)  # it does not interpolate
-    assert settling_time(t, y, 0, 1) == pytest.approx(info["SettlingTime"], abs=1e-12)
-    assert overshoot_pct(y, 0, 1) == pytest.approx(info["Overshoot"], rel=1e-9, abs=1e-12)
+    assert rise_time(t, y, 0, 1) == pytest.approx(info["RiseTime"], abs=dt)
+    y_moved, t_moved = 2.0 - 3.0 * y, t + 3.0
+    assert rise_time(t_moved, y_moved, 2.0, -1.0) == pytest.approx(info["RiseTime"], abs=dt)
+    assert settling_time(t_moved, y_moved, 2.0, -1.0) == pytest.approx(info["SettlingTime"],
+                                                                       abs=1e-9)
+    assert overshoot_pct(y_moved, 2.0, -1.0) == pytest.approx(info["Overshoot"], rel=1e-9,
+                                                              abs=1e-12)
 
 
 def test_trajectory_metrics_agree_with_step_info_on_a_noise_free_run():

@@ -7,10 +7,13 @@ initial value, and times are measured from it.  Definitions:
 * ``rise_time``: from 10 % to 90 % of the step, each crossing linearly interpolated
   between samples (NaN if the response never reaches 90 %).
 * ``overshoot_pct``: ``100 max(0, max(sgn (q - q_f))) / |q_f - q_0|`` with
-  ``sgn = sign(q_f - q_0)``.
+  ``sgn = sign(q_f - q_0)``, and
 * ``settling_time``: time of the first sample after the last sample outside the 2 % band
-  ``|q - q_f| >= 0.02 |q_f - q_0|`` (python-control's convention; 0 if never outside, NaN
-  if still outside at the end).
+  ``|q - q_f| >= 0.02 |q_f - q_0|`` (0 if never outside, NaN if still outside at the end),
+  both from python-control's ``step_info``, whose definitions these are, called on the
+  response shifted to start at 0 with the commanded final value (its pitfalls: it assumes
+  a start at 0, returns absolute times, ignores a final value of 0 and raises when the
+  response never reaches 90 % of the step).
 * ``steady_state_error`` / ``rms_ss``: mean |e| / RMS e over the last 1 s
   (samples with ``t >= t_end - 1 s``); ``final_error`` = |e(t_end)|;
   ``rms_full``: RMS e over the whole post-step window.
@@ -34,6 +37,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import periodogram
+
+with warnings.catch_warnings():  # python-control may warn about optional backends
+    warnings.simplefilter("ignore")
+    import control
 
 from .trajectory import Trajectory
 
@@ -69,25 +76,31 @@ def rise_time(t: Array, y: Array, y0: float, yf: float, lo: float = 0.1, hi: flo
     return _first_crossing(t, z, hi) - _first_crossing(t, z, lo)
 
 
-def overshoot_pct(y: Array, y0: float, yf: float) -> float:
-    """Percent overshoot beyond ``yf`` relative to the step size."""
+def _step_info(t: Array, y: Array, y0: float, yf: float) -> dict[str, float] | None:
+    """python-control's ``step_info`` on the response shifted to start at 0, with the
+    commanded final value passed explicitly (it assumes a start at 0, ignores a final
+    value of 0 and returns absolute times, so ``t`` must already start at the step)."""
     dy = yf - y0
     if dy == 0:
-        return np.nan
-    return float(100.0 * max(0.0, float(np.max(np.sign(dy) * (y - yf)))) / abs(dy))
+        return None
+    if not np.any(np.sign(dy) * (y - y0) >= 0.9 * abs(dy)):
+        # step_info raises IndexError when the response never reaches 90 % of the step;
+        # such a response has not settled and has not overshot
+        return {"Overshoot": 0.0, "SettlingTime": np.nan}
+    return control.step_info(y - y0, t, yfinal=dy, SettlingTimeThreshold=SETTLING_BAND)
 
 
-def settling_time(t: Array, y: Array, y0: float, yf: float, band: float = SETTLING_BAND
-                  ) -> float:
-    """Time of the first sample after the last one outside the ``band`` (fraction of step)."""
-    dy = yf - y0
-    if dy == 0:
-        return np.nan
-    outside = np.flatnonzero(np.abs(y - yf) >= band * abs(dy))
-    if outside.size == 0:
-        return float(t[0])
-    k = int(outside[-1]) + 1
-    return float(t[k]) if k < t.size else np.nan
+def overshoot_pct(y: Array, y0: float, yf: float, t: Array | None = None) -> float:
+    """Percent overshoot beyond ``yf`` relative to the step size (python-control)."""
+    info = _step_info(np.arange(y.size, dtype=float) if t is None else t, y, y0, yf)
+    return np.nan if info is None else float(info["Overshoot"])
+
+
+def settling_time(t: Array, y: Array, y0: float, yf: float) -> float:
+    """Time of the first sample after the last one with ``|y - yf| >= 2 %`` of the step
+    (python-control's definition; ``t`` starts at the step; NaN if never settled)."""
+    info = _step_info(t, y, y0, yf)
+    return np.nan if info is None else float(info["SettlingTime"]) - float(t[0])
 
 
 def total_variation_rate(t: Array, u: Array) -> float:
@@ -195,10 +208,11 @@ def compute_metrics(traj: Trajectory) -> StepMetrics:
         tw = t[k0:] - t[k0]
         for b in range(n_runs):
             y = traj.q[b, k0:, j]
-            if moved.size:
+            if moved.size and yf != y0:
                 out["rise_time"][b, j] = rise_time(tw, y, y0, yf)
-                out["overshoot_pct"][b, j] = overshoot_pct(y, y0, yf)
-                out["settling_time"][b, j] = settling_time(tw, y, y0, yf)
+                info = _step_info(tw, y, y0, yf)
+                out["overshoot_pct"][b, j] = info["Overshoot"]
+                out["settling_time"][b, j] = info["SettlingTime"]
             ew = e[b, k0:, j]
             out["steady_state_error"][b, j] = np.mean(np.abs(e[b, last, j]))
             out["final_error"][b, j] = abs(e[b, -1, j])
