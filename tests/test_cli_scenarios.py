@@ -140,3 +140,23 @@ def test_record_metrics_mode_chunks_runs_and_matches_full_recording(tmp_path, ca
     full = compute_metrics(parse_scenario(tomllib.loads(text.replace('"metrics"', '"full"'))).run())
     got = np.array([r["rms_full"] for r in recs]).reshape(70, 3)
     np.testing.assert_array_equal(got, full.rms_full)
+
+
+@pytest.mark.parametrize("table", [
+    {"type": "smc", "surface": "pid", "switching": "tanh", "K_D": [1.0, 2.0, 3.0],
+     "gain_units": "acceleration", "integral": "sum"},
+    {"type": "ltsmc", "K_alpha": 0.25, "alpha_law": "normalized", "alpha_bounds": [0.4, 0.9],
+     "switching": "sat", "phi": 0.05},
+    {"type": "computed-torque", "Kp": 49.0, "Kv": 14.0},
+    {"type": "super-twisting", "k1": 3.0, "k2": 8.0},
+    {"type": "adaptive-smc", "gamma": 5.0, "K0": 5.0, "K_max": 50.0},
+], ids=lambda t: t["type"])
+def test_every_law_runs_from_a_scenario_and_its_resolution_round_trips(table):
+    s = parse_scenario({"simulation": {"duration": 0.5}, "controller": table,
+                        "reference": {"type": "quintic", "time": 0.1, "duration": 0.3}})
+    for k, v in table.items():
+        got = s.resolved["controller"][k]
+        assert got == (v if not isinstance(v, float) else [v] * 3) or got == v, (k, got, v)
+    again = parse_scenario(tomllib.loads(s.to_toml()))
+    assert again.resolved == s.resolved
+    np.testing.assert_array_equal(s.run().q, again.run().q)
