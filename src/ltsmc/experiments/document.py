@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import html
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,8 +18,8 @@ _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;
 padding:0 1em;line-height:1.45;color:#222}
 table{border-collapse:collapse;margin:1em 0;font-size:0.9em}
-th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}
-th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}
+th,td{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}
+th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
 img{max-width:100%;height:auto;border:1px solid #eee}
 figure{margin:1.5em 0}figcaption{font-size:0.9em;color:#555}
 code{background:#f6f6f6;padding:0 3px}
@@ -93,11 +94,16 @@ class Document:
                 + "\n".join(body) + "\n</body></html>\n")
 
 
+_NUMERIC = re.compile(r"^[-+0-9.e/ —\[\],%]+$")
+
+
 def _cls(cell: str) -> str:
-    if cell.startswith("does not hold") or cell == "not reached":
+    if "✗" in cell or cell.startswith("does not hold") or cell == "not reached":
         return ' class="bad"'
-    if cell == "holds":
+    if cell == "holds" or (cell and set(cell) <= {"✓", " ", "/"}):
         return ' class="good"'
+    if _NUMERIC.match(cell):
+        return ' class="num"'
     return ""
 
 

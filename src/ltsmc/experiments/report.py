@@ -57,6 +57,9 @@ def _settings(doc: Document, scenarios: dict[str, Scenario], quick: bool) -> Non
           "trajectory under `runs/<scenario>/`.")
 
 
+_SYMBOL = {"holds": "✓", "does not hold": "✗", "not reached": "—", "not measurable": "—"}
+
+
 def _claims_table(doc: Document, claims: list[ClaimRow]) -> None:
     doc.h2("Claimed vs measured")
     doc.p("Measured values are per joint (joint 1 / joint 2 / joint 3); the paper does not say "
@@ -72,9 +75,11 @@ def _claims_table(doc: Document, claims: list[ClaimRow]) -> None:
     for (case, qty, ctrl), rs in groups.items():
         rows.append([case, qty, ctrl, fmt(rs[0].claimed) if "TV" not in qty else "steady",
                      _j([r.measured for r in rs]),
-                     " / ".join(r.verdict for r in rs)])
+                     " / ".join(_SYMBOL.get(r.verdict.split(" (")[0], "?") for r in rs)])
     doc.table(["case", "quantity", "controller", "claimed", "measured (j1 / j2 / j3)",
                "verdict (j1 / j2 / j3)"], rows)
+    doc.p("✓ holds, ✗ does not hold, — not reached / not measurable; `claims.csv` gives "
+          "each verdict in words with the measured-to-claimed ratio.")
     n = sum(c.verdict == "holds" for c in claims)
     doc.p(f"{n} of {len(claims)} joint-level comparisons hold. The full table is in "
           "`claims.csv`.")
