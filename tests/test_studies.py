@@ -214,3 +214,17 @@ def test_shipped_study_parses_with_its_four_cells():
     assert s.cells[2].scenario.controller.switching == "sign"
     assert s.cells[0].scenario.disturbance.rms == 2.0
     assert json.loads(json.dumps(s.table)) == s.table
+
+
+def test_every_shipped_study_parses():
+    from ltsmc.studies import shipped_studies
+    from ltsmc.studies.spec import load_study, resolve_study_arg
+    names = shipped_studies()
+    assert {"paper-robustness", "same-switching"} <= set(names)
+    for name in names:
+        s = load_study(resolve_study_arg(name))
+        assert s.n_runs == s.seeds * len(s.cells) > 0
+    ss = load_study(resolve_study_arg("same-switching"))
+    assert {(c.scenario.controller.__class__.__name__, c.scenario.controller.switching)
+            for c in ss.cells} == {("SMC", "sign"), ("SMC", "sat"), ("LTSMC", "sign"),
+                                   ("LTSMC", "sat")}
