@@ -228,3 +228,16 @@ def test_every_shipped_study_parses():
     assert {(c.scenario.controller.__class__.__name__, c.scenario.controller.switching)
             for c in ss.cells} == {("SMC", "sign"), ("SMC", "sat"), ("LTSMC", "sign"),
                                    ("LTSMC", "sat")}
+
+
+def test_numeric_grid_axis_gets_a_curve_and_payload_is_a_valid_axis(tmp_path):
+    p = tmp_path / "payload.toml"
+    p.write_text('name = "pl"\nbase = "paper-smc-noise"\nseeds = 3\nchunk = 3\n'
+                 '[set]\n"simulation.duration" = 1.0\n'
+                 '[grid]\n"controller.type" = ["smc", "ltsmc"]\n"uncertainty.payload" = [0.0, 2.0]\n')
+    rep = run_study(str(p), tmp_path / "o", quiet=True)
+    assert rep["runs_stored"] == 12
+    assert (tmp_path / "o" / "figures" / "curve_uncertainty_payload.png").exists()
+    rows = _results(tmp_path / "o")
+    light, heavy = [r for r in rows if r[0] == 0], [r for r in rows if r[0] == 1]
+    assert light[0][5:] != heavy[0][5:]  # the payload changes the response
