@@ -48,6 +48,9 @@ BAD = [
     ("[uncertainty]\ntype = \"gaussian\"\n", "uncertainty.type"),
     ("[uncertainty]\npayload = -2.0\n", "uncertainty.payload: must be >= 0"),
     ("colour = \"red\"\n", "scenario.colour: unknown key"),
+    ("[measurement]\ntype = \"white\"\nq_std = -1e-3\n", "measurement.q_std: must be >= 0"),
+    ("[measurement]\ntype = \"pink\"\n", "measurement.type"),
+    ("[measurement]\ntype = \"none\"\nq_std = 1e-3\n", "measurement.q_std: unknown key"),
     ("[controller\nphi = 1\n", "toml:"),
 ]
 

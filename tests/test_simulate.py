@@ -141,8 +141,8 @@ def test_noise_is_held_per_sample_with_the_right_statistics():
 def test_noise_power_and_rms_are_the_same_thing():
     a = BandLimitedWhiteNoise(noise_power=0.4, hold=0.1)
     assert a.rms == pytest.approx(2.0) and BandLimitedWhiteNoise(rms=2.0).noise_power == pytest.approx(0.4)
-    rng_a, _ = run_streams(0, 0)
-    rng_b, _ = run_streams(0, 0)
+    rng_a = run_streams(0, 0).disturbance
+    rng_b = run_streams(0, 0).disturbance
     np.testing.assert_array_equal(a.values(rng_a, 5, 0.1), BandLimitedWhiteNoise(rms=2.0).values(rng_b, 5, 0.1))
     with pytest.raises(ParameterError, match="not both"):
         BandLimitedWhiteNoise(rms=1.0, noise_power=0.1)
@@ -206,3 +206,25 @@ def test_payload_changes_the_plant_not_the_controller():
         1.38 + 2.0 * 0.4318**2)
     np.testing.assert_array_equal(a.tau[0, 0], b.tau[0, 0])  # same controller at t = 0
     assert np.abs(a.q - b.q).max() > 1e-4                     # a heavier arm moves differently
+
+
+def test_measurement_noise_is_seen_by_the_controller_only():
+    from ltsmc.disturbances import MeasurementNoise
+    kw = dict(duration=1.5, disturbance=NOISE, seed=5, batch=3)
+    clean = simulate(SMC(), **kw)
+    zero = simulate(SMC(), measurement=MeasurementNoise(), **kw)
+    np.testing.assert_array_equal(clean.q, zero.q)            # zero noise changes nothing
+    noisy = simulate(SMC(switching="sign"), measurement=MeasurementNoise(1e-3, 1e-2), **kw)
+    ref = simulate(SMC(switching="sign"), measurement=MeasurementNoise(1e-3, 1e-2),
+                   engine_name="reference", **kw)
+    np.testing.assert_allclose(noisy.q, ref.q, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(noisy.d, clean.d)           # its own stream: d unchanged
+    assert np.abs(noisy.q - simulate(SMC(switching="sign"), **kw).q).max() > 1e-6
+    # the torque at t = 0 is the law evaluated on the measured state, not the true one
+    m = MeasurementNoise(1e-3, 1e-2).values(run_streams(5, 0).measurement, 1)[0]
+    tau0 = SMC(switching="sign").step(np.zeros(3), m[:3], m[3:], [0, 0, 0], [0, 0, 0],
+                                      [0, 0, 0], 1e-3).tau[0]
+    np.testing.assert_array_equal(noisy.tau[0, 0], tau0)
+    one = simulate(SMC(switching="sign"), measurement=MeasurementNoise(1e-3, 1e-2),
+                   runs=[2], **{k: v for k, v in kw.items() if k != "batch"})
+    np.testing.assert_array_equal(one.q[0], noisy.q[2])

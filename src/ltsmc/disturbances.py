@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from ._validation import ParameterError, nonneg, per_joint, positive
 
 __all__ = ["Disturbance", "NoDisturbance", "BandLimitedWhiteNoise", "SinusoidalDisturbance",
-           "hold_ratio"]
+           "MeasurementNoise", "hold_ratio"]
 
 
 @runtime_checkable
@@ -123,3 +123,21 @@ class SinusoidalDisturbance:
         t = (np.arange(n) * hold)[:, None]
         return np.asarray(self.amplitude) * np.sin(2 * np.pi * np.asarray(self.frequency) * t
                                                    + np.asarray(self.phase))
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """White Gaussian noise on the measured position (rad) and velocity (rad/s), a new
+    independent value per joint at every control sample; the plant is unaffected, the
+    controller sees ``q + n_q`` and ``qd + n_qd``."""
+
+    q_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    qd_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "q_std", per_joint("q_std", self.q_std, nonneg))
+        object.__setattr__(self, "qd_std", per_joint("qd_std", self.qd_std, nonneg))
+
+    def values(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
+        """``n`` samples of (n_q, n_qd), shape ``(n, 6)``."""
+        return np.asarray([*self.q_std, *self.qd_std]) * rng.standard_normal((n, 6))

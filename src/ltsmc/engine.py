@@ -9,7 +9,8 @@
 
 Both take the same arguments and fill the same output arrays; a test shows they agree.
 
-Order inside control sample k (t_k = k * control_dt): read q, qd; reference at t_k; the
+Order inside control sample k (t_k = k * control_dt): read q, qd (plus measurement noise,
+when given: the controller sees only the measured values); reference at t_k; the
 controller updates its memory and computes tau; the disturbance value covering t_k is
 added; ``substeps`` classical RK4 steps integrate the plant to t_{k+1} with tau + d held.
 Row k of the record holds the state at t_k and the torque applied over [t_k, t_{k+1}).
@@ -116,10 +117,11 @@ def _versioned_numba_cache():
         numba.config.CACHE_DIR = old
 
 
-def _fast_loop_py(law_id, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_every,
-               q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail):
+def _fast_loop_py(law_id, G, ph, P, R, RD, RDD, noise, meas, ratio, dt, substeps, rec_every,
+                  q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail):
     n_runs = q0.shape[0]
     n_samples = R.shape[0]
+    n_meas = meas.shape[1]
     h = dt / substeps
     for b in range(n_runs):
         g = G[b if G.shape[0] > 1 else 0]
@@ -127,10 +129,16 @@ def _fast_loop_py(law_id, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_
         q = q0[b].copy()
         qd = qd0[b].copy()
         st = st0[b].copy()
+        qm = np.empty(3)
+        qdm = np.empty(3)
         tau = np.empty(3)
         dg = np.empty(DG.shape[2])
         for k in range(n_samples):
-            control(law_id, g, ph, dt, q, qd, R[k], RD[k], RDD[k], st, tau, dg)
+            m = meas[b, k if n_meas > 1 else 0]
+            for i in range(3):
+                qm[i] = q[i] + m[i]
+                qdm[i] = qd[i] + m[3 + i]
+            control(law_id, g, ph, dt, qm, qdm, R[k], RD[k], RDD[k], st, tau, dg)
             d = noise[b, k // ratio]
             if k % rec_every == 0:
                 row = k // rec_every
@@ -169,6 +177,7 @@ class LoopArgs(NamedTuple):
     RD: np.ndarray
     RDD: np.ndarray
     noise: np.ndarray      # held disturbance (B, n_held, 3)
+    meas: np.ndarray       # measurement noise on (q, qd) seen by the controller (B, 1 or n, 6)
     ratio: int
     dt: float
     substeps: int
@@ -187,7 +196,7 @@ class LoopArgs(NamedTuple):
 
     def runs(self, lo: int, hi: int) -> "LoopArgs":
         """The same loop restricted to runs lo..hi-1 (views: outputs land in place)."""
-        per_run = {"noise", "q0", "qd0", "st0", "Q", "QD", "TAU", "D", "DG", "fail"}
+        per_run = {"noise", "meas", "q0", "qd0", "st0", "Q", "QD", "TAU", "D", "DG", "fail"}
         shared_or_per_run = {"G", "P"}  # one row shared by all runs, or one per run
         return LoopArgs(*(
             v[lo:hi] if k in per_run or (k in shared_or_per_run and v.shape[0] > 1) else v
@@ -215,14 +224,15 @@ def run_fast(law_id: int, args: LoopArgs, threads: int = 1) -> None:
             f.result()
 
 
-def run_reference(law, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_every,
+def run_reference(law, G, ph, P, R, RD, RDD, noise, meas, ratio, dt, substeps, rec_every,
                   q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail) -> None:
     """Reference execution: Python loop over time, numpy over the batch.
 
     ``law`` is the controller's law function (plain Python; any law written on per-joint
     components works here, registered or not).  Arrays: gains ``G (1 or B, n_gains)``, nominal params ``ph (n_params,)``, plant params
     ``P (1 or B, n_params)``, reference ``R, RD, RDD (n_samples, 3)``, held disturbance
-    ``noise (B, n_held, 3)`` (value ``k // ratio`` covers sample k), initial ``q0, qd0
+    ``noise (B, n_held, 3)`` (value ``k // ratio`` covers sample k), measurement noise
+    ``meas (B, 1 or n_samples, 6)`` added to (q, qd) before the controller sees them, initial ``q0, qd0
     (B, 3)`` and ``st0 (B, n_state)``; outputs ``Q, QD, TAU, D (B, n_rec, 3)``, ``DG (B,
     n_rec, n_diag)`` filled every ``rec_every`` samples; ``fail (B, 2)`` receives
     ``(sample index, joint)`` of the first non-finite or out-of-bounds state, else -1.
@@ -238,8 +248,10 @@ def run_reference(law, G, ph, P, R, RD, RDD, noise, ratio, dt, substeps, rec_eve
     tau = np.empty((3, n_runs))
     dg = np.empty((DG.shape[2], n_runs))
     alive = np.ones(n_runs, dtype=bool)
+    n_meas = meas.shape[1]
     for k in range(n_samples):
-        law(g, ph, dt, q, qd, R[k], RD[k], RDD[k], st, tau, dg)
+        m = meas[:, k if n_meas > 1 else 0, :].T
+        law(g, ph, dt, q + m[:3], qd + m[3:], R[k], RD[k], RDD[k], st, tau, dg)
         d = noise[:, k // ratio, :].T
         if k % rec_every == 0:
             row = k // rec_every

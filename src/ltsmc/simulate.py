@@ -1,22 +1,22 @@
 """``simulate``: connect plant, controller, reference and disturbance; record a Trajectory.
 
-Randomness: run ``i`` of root seed ``s`` owns ``SeedSequence(s, spawn_key=(i,))``, which
-spawns two children, the first for the disturbance and the second for the plant
-uncertainty.  A batch of runs therefore equals the same runs simulated one at a time
+Randomness: run ``i`` of root seed ``s`` owns ``SeedSequence(s, spawn_key=(i,))``, whose
+children 0, 1 and 2 drive the disturbance, the plant uncertainty and the measurement noise
+(a child depends only on its index, so adding a stream never changes the others).  A batch of runs therefore equals the same runs simulated one at a time
 (``runs=[i]``), and any run can be reproduced alone.
 """
 
 from __future__ import annotations
 
 import os
-from typing import Any, Literal, Sequence
+from typing import Any, Literal, NamedTuple, Sequence
 
 import numpy as np
 
 from . import engine
 from ._validation import ParameterError, positive, positive_int
 from .controllers.base import Controller
-from .disturbances import Disturbance, NoDisturbance, hold_ratio
+from .disturbances import Disturbance, MeasurementNoise, NoDisturbance, hold_ratio
 from .models import Puma560, Puma560Constants
 from .references import Reference, Step, check_reference
 from .trajectory import Trajectory
@@ -29,11 +29,16 @@ class SimulationError(RuntimeError):
     """A run produced a non-finite or runaway state."""
 
 
-def run_streams(seed: int, run: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """The (disturbance, uncertainty) generators of run ``run`` under root ``seed``."""
+class RunStreams(NamedTuple):
+    disturbance: np.random.Generator
+    uncertainty: np.random.Generator
+    measurement: np.random.Generator
+
+
+def run_streams(seed: int, run: int) -> RunStreams:
+    """The generators of run ``run`` under root ``seed``."""
     ss = np.random.SeedSequence(seed, spawn_key=(run,))
-    d_ss, u_ss = ss.spawn(2)
-    return np.random.default_rng(d_ss), np.random.default_rng(u_ss)
+    return RunStreams(*(np.random.default_rng(c) for c in ss.spawn(3)))
 
 
 def n_samples_for(duration: float, control_dt: float) -> int:
@@ -65,6 +70,7 @@ def simulate(
     qd_max: float = 1e4,
     info: dict[str, Any] | None = None,
     threads: int | None = None,
+    measurement: MeasurementNoise | None = None,
 ) -> Trajectory:
     """Simulate a batch of closed-loop runs (spec §3).
 
@@ -95,6 +101,8 @@ def simulate(
         ``"fast"`` (compiled, default) or ``"reference"`` (numpy loop, same formulas).
     q_max, qd_max
         Divergence bounds on |q| (rad) and |qd| (rad/s).
+    measurement
+        Noise on the measured q and qd seen by the controller (default: none).
     threads
         Threads of the fast engine (default: the machine's cores, at most one per 8 runs);
         results do not depend on it.
@@ -134,7 +142,11 @@ def simulate(
     n_held = (n - 1) // ratio + 1
 
     streams = [run_streams(int(seed), int(r)) for r in runs_arr]
-    noise = np.stack([disturbance.values(rd, n_held, hold) for rd, _ in streams])
+    noise = np.stack([disturbance.values(s.disturbance, n_held, hold) for s in streams])
+    if measurement is None:
+        meas = np.zeros((n_runs, 1, 6))
+    else:
+        meas = np.stack([measurement.values(s.measurement, n) for s in streams])
 
     if isinstance(plant, Puma560) and plant.params.ndim == 2:
         if not isinstance(uncertainty, NoUncertainty):
@@ -154,7 +166,7 @@ def simulate(
         if isinstance(uncertainty, NoUncertainty):
             P = base.as_array()[None, :]
         else:
-            P = np.stack([uncertainty.apply(base, ru).as_array() for _, ru in streams])
+            P = np.stack([uncertainty.apply(base, s.uncertainty).as_array() for s in streams])
 
     G = np.ascontiguousarray(controller.gains_vector()[None, :], dtype=np.float64)
     ph = np.ascontiguousarray(controller.model.params, dtype=np.float64)
@@ -169,7 +181,7 @@ def simulate(
     Q, QD, TAU, D = (np.full((n_runs, n_rec, 3), np.nan) for _ in range(4))
     DG = np.full((n_runs, n_rec, controller.diagnostics_size()), np.nan)
     fail = np.full((n_runs, 2), -1, dtype=np.int64)
-    args = engine.LoopArgs(G, ph, P, R, RD, RDD, noise, ratio, control_dt, substeps,
+    args = engine.LoopArgs(G, ph, P, R, RD, RDD, noise, meas, ratio, control_dt, substeps,
                            record_every, q0, qd0, st0, float(q_max), float(qd_max), Q, QD,
                            TAU, D, DG, fail)
     law_id = getattr(controller, "law_id", None)

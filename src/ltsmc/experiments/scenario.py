@@ -20,7 +20,8 @@ import tomli_w
 
 from .._validation import ParameterError, choice, finite, positive, positive_int
 from ..controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, Controller, SuperTwisting
-from ..disturbances import BandLimitedWhiteNoise, Disturbance, NoDisturbance, hold_ratio
+from ..disturbances import (BandLimitedWhiteNoise, Disturbance, MeasurementNoise, NoDisturbance,
+                            hold_ratio)
 from ..models import Puma560, Puma560Constants
 from ..references import Quintic, Reference, Sine, Step
 from ..simulate import n_samples_for, simulate
@@ -67,6 +68,7 @@ class Scenario:
     disturbance: Disturbance
     uncertainty: Uncertainty
     resolved: dict[str, Any]
+    measurement: MeasurementNoise | None = None
 
     def run(self, runs: list[int] | None = None, engine_name: str = "fast",
             record_every: int | None = None, threads: int | None = None) -> Trajectory:
@@ -78,7 +80,8 @@ class Scenario:
             batch=s.batch, seed=s.seed, runs=runs, uncertainty=self.uncertainty,
             record_every=s.record_every if record_every is None else record_every,
             engine_name=engine_name,  # type: ignore[arg-type]
-            info={"scenario": self.resolved, "scenario_name": self.name}, threads=threads)
+            info={"scenario": self.resolved, "scenario_name": self.name}, threads=threads,
+            measurement=self.measurement)
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.resolved)
@@ -274,12 +277,22 @@ def _uncertainty(t: dict) -> tuple[Uncertainty, dict]:
     return unc, resolved
 
 
+def _measurement(t: dict) -> tuple[MeasurementNoise | None, dict]:
+    kind = choice("measurement.type", t.get("type", "none"), ("none", "white"))
+    if kind == "none":
+        _check_keys("measurement", t, {"type"})
+        return None, {"type": "none"}
+    _check_keys("measurement", t, {"type", "q_std", "qd_std"})
+    m = _build("measurement", MeasurementNoise, {k: t[k] for k in ("q_std", "qd_std") if k in t})
+    return m, {"type": "white", "q_std": list(m.q_std), "qd_std": list(m.qd_std)}
+
+
 def parse_scenario(data: dict[str, Any]) -> Scenario:
     """Validate a scenario table (as read from TOML) and build its objects."""
     if not isinstance(data, dict):
         raise ParameterError("scenario", "must be a table", data, show_value=False)
     _check_keys("scenario", data, {"name", "simulation", "robot", "reference", "controller",
-                                   "disturbance", "uncertainty"})
+                                   "disturbance", "uncertainty", "measurement"})
     name = data.get("name", "scenario")
     if not isinstance(name, str) or not name.strip():
         raise ParameterError("name", "must be a non-empty string", name)
@@ -289,6 +302,7 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
     ctrl, ctrl_resolved = _controller(_table(data, "controller", ""), reference, plant)
     dist, dist_resolved = _disturbance(_table(data, "disturbance", ""), sim.control_dt)
     unc, unc_resolved = _uncertainty(_table(data, "uncertainty", ""))
+    meas, meas_resolved = _measurement(_table(data, "measurement", ""))
     resolved = {
         "name": name,
         "simulation": _dataclass_table(sim),
@@ -297,8 +311,9 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
         "controller": ctrl_resolved,
         "disturbance": dist_resolved,
         "uncertainty": unc_resolved,
+        "measurement": meas_resolved,
     }
-    return Scenario(name, sim, plant, reference, ctrl, dist, unc, resolved)
+    return Scenario(name, sim, plant, reference, ctrl, dist, unc, resolved, meas)
 
 
 def load_scenario(path: str | Path) -> Scenario:
