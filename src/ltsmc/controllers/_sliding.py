@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
+from .._validation import choice, nonneg, per_joint, positive
+
 from ..models import _puma560_formulas as F
 
 # Switching-function codes (parsed once from names at the edge).
@@ -19,6 +21,17 @@ INTEGRAL = {"continuous": 0.0, "sum": 1.0}
 terms = F.terms
 bias = F.bias
 mass_times = F.mass_times
+
+
+def validate_sliding_gains(obj) -> None:
+    """Normalise and check the gains shared by the sliding laws (on a frozen dataclass):
+    ``lam``, ``K`` (> 0), ``K_D`` (>= 0), ``phi`` (> 0) per joint, and the options
+    ``switching``, ``gain_units`` and ``integral``."""
+    for name, check in (("lam", positive), ("K", positive), ("K_D", nonneg), ("phi", positive)):
+        object.__setattr__(obj, name, per_joint(name, getattr(obj, name), check))
+    choice("switching", obj.switching, tuple(SWITCHING))
+    choice("gain_units", obj.gain_units, tuple(GAIN_UNITS))
+    choice("integral", obj.integral, tuple(INTEGRAL))
 
 
 @register_jitable

@@ -24,7 +24,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import ParameterError, choice, finite, nonneg, per_joint, positive
+from .._validation import ParameterError, choice, finite, per_joint, positive
 from ..models import Puma560
 from . import _sliding as sl
 from .base import Controller
@@ -113,16 +113,10 @@ class LTSMC(Controller):
         ("S", 3), ("V", 1), ("eta", 3), ("alpha", 3), ("lambda_tune", 3))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lam", per_joint("lam", self.lam, positive))
-        object.__setattr__(self, "K", per_joint("K", self.K, positive))
-        object.__setattr__(self, "K_D", per_joint("K_D", self.K_D, nonneg))
-        object.__setattr__(self, "phi", per_joint("phi", self.phi, positive))
+        sl.validate_sliding_gains(self)
         object.__setattr__(self, "K_alpha", positive("K_alpha", self.K_alpha))
         object.__setattr__(self, "step_size", per_joint("step_size", self.step_size, positive))
-        choice("switching", self.switching, tuple(sl.SWITCHING))
-        choice("gain_units", self.gain_units, tuple(sl.GAIN_UNITS))
         choice("alpha_law", self.alpha_law, tuple(ALPHA_LAWS))
-        choice("integral", self.integral, tuple(sl.INTEGRAL))
         b = self.alpha_bounds
         if not isinstance(b, (list, tuple)) or len(b) != 2:
             raise ParameterError("alpha_bounds", "must be a list [low, high]", b)

@@ -25,7 +25,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import choice, nonneg, per_joint, positive
+from .._validation import choice
 from ..models import Puma560
 from . import _sliding as sl
 from .base import Controller
@@ -99,14 +99,8 @@ class SMC(Controller):
     diagnostics: ClassVar[tuple[tuple[str, int], ...]] = (("S", 3), ("V", 1), ("eta", 3))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lam", per_joint("lam", self.lam, positive))
-        object.__setattr__(self, "K", per_joint("K", self.K, positive))
-        object.__setattr__(self, "K_D", per_joint("K_D", self.K_D, nonneg))
-        object.__setattr__(self, "phi", per_joint("phi", self.phi, positive))
-        choice("switching", self.switching, tuple(sl.SWITCHING))
+        sl.validate_sliding_gains(self)
         choice("surface", self.surface, tuple(SURFACES))
-        choice("gain_units", self.gain_units, tuple(sl.GAIN_UNITS))
-        choice("integral", self.integral, tuple(sl.INTEGRAL))
 
     def gains_vector(self) -> np.ndarray:
         return np.array([*self.lam, *self.K, *self.K_D, *self.phi,
