@@ -162,9 +162,9 @@ def cell_table(data: StudyData) -> list[dict]:
     return out
 
 
-def summarize(study: Study, rows: list[dict], events: list, out: Path) -> Document:
+def summarize(data: StudyData, events: list, out: Path) -> Document:
     """The summary document (and its figures under ``out/figures``)."""
-    data = StudyData.from_rows(study, rows)
+    study = data.study
     doc = Document(f"Study {study.name}")
     base = study.cells[0].scenario.resolved
     counts: dict[str, int] = {}
