@@ -76,7 +76,7 @@ def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, c, fr):
             pa, c, q[1, c], q[2, c], qd[0, c], qd[1, c], qd[2, c], u[0, c], u[1, c], u[2, c],
             fr)
     else:
-        R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, c)
+        R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, (c,))
 
 
 @register_jitable(error_model="numpy")

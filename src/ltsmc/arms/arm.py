@@ -104,7 +104,7 @@ class Arm:
         b = _Batch(self.n, q=q, qd=qd, qdd=qdd)
         tau = np.empty((self.n, b.size))
         R.rnea(self._pa(b.size), self.description.mdh, self.n, b.lanes["q"], b.lanes["qd"],
-               b.lanes["qdd"], gravity, friction, tau, self._work(b.size), slice(None))
+               b.lanes["qdd"], gravity, friction, tau, self._work(b.size), (slice(None),))
         return b.out(tau)
 
     # -- public API -------------------------------------------------------------------
@@ -129,8 +129,8 @@ class Arm:
         W = self._work(b.size)
         M = np.empty((self.n, self.n, b.size))
         pa = self._pa(b.size)
-        R.transforms(pa, self.description.mdh, self.n, b.lanes["q"], W, slice(None))
-        R.crba(pa, self.n, M, W, slice(None))
+        R.transforms(pa, self.description.mdh, self.n, b.lanes["q"], W, (slice(None),))
+        R.crba(pa, self.n, M, W, (slice(None),))
         return b.out(M)
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> Array:
@@ -140,7 +140,7 @@ class Arm:
         R.forward_dynamics(self._pa(b.size), self.description.mdh, self.n, b.lanes["q"],
                            b.lanes["qd"], b.lanes["tau"], qdd, np.zeros((self.n, b.size)),
                            np.empty((self.n, self.n, b.size)), self._work(b.size),
-                           slice(None))
+                           (slice(None),))
         return b.out(qdd)
 
     def link_poses(self, q: ArrayLike) -> Array:
@@ -148,7 +148,7 @@ class Arm:
         b = _Batch(self.n, q=q)
         X = np.empty((12, self.n, b.size))
         R.kinematics(self._pa(b.size), self.description.mdh, self.n, b.lanes["q"], X,
-                     self._work(b.size), slice(None))
+                     self._work(b.size), (slice(None),))
         T = np.zeros((b.size, self.n, 4, 4))
         T[..., :3, :3] = np.moveaxis(X[:9], (0, 1, 2), (2, 1, 0)).reshape(b.size, self.n, 3, 3)
         T[..., :3, 3] = np.moveaxis(X[9:12], (0, 1, 2), (2, 1, 0))

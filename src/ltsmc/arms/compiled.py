@@ -35,21 +35,21 @@ def _fd_loop_py(pa, mdh, n, q, qd, tau, qdd):
     zero = np.zeros((n, 1))
     for c in range(q.shape[1]):
         R.forward_dynamics(pa[:, c:c + 1], mdh, n, q[:, c:c + 1], qd[:, c:c + 1],
-                           tau[:, c:c + 1], qdd[:, c:c + 1], zero, M, W, 0)
+                           tau[:, c:c + 1], qdd[:, c:c + 1], zero, M, W, (0,))
 
 
 def _id_loop_py(pa, mdh, n, q, qd, qdd, tau):
     W = np.zeros((R.NW, n, 1))
     for c in range(q.shape[1]):
         R.rnea(pa[:, c:c + 1], mdh, n, q[:, c:c + 1], qd[:, c:c + 1], qdd[:, c:c + 1], 1.0,
-               1.0, tau[:, c:c + 1], W, 0)
+               1.0, tau[:, c:c + 1], W, (0,))
 
 
 def _mm_loop_py(pa, mdh, n, q, M):
     W = np.zeros((R.NW, n, 1))
     for c in range(q.shape[1]):
-        R.transforms(pa[:, c:c + 1], mdh, n, q[:, c:c + 1], W, 0)
-        R.crba(pa[:, c:c + 1], n, M[:, :, c:c + 1], W, 0)
+        R.transforms(pa[:, c:c + 1], mdh, n, q[:, c:c + 1], W, (0,))
+        R.crba(pa[:, c:c + 1], n, M[:, :, c:c + 1], W, (0,))
 
 
 with kernel_cache(f"arms-{_digest()}"):

@@ -136,7 +136,7 @@ def model_torque_n(nm, q, qd, accel_units, tau, l):
         m0, m1, m2 = mass_times(t, T[0, l], T[1, l], T[2, l])
         tau[0, l], tau[1, l], tau[2, l] = m0 + n0, m1 + n1, m2 + n2
     else:
-        R.rnea(ph, mdh, n, q, qd, T, 1.0, 1.0, tau, W, l)
+        R.rnea(ph, mdh, n, q, qd, T, 1.0, 1.0, tau, W, (l,))
     v = 1.0 - u
     for i in range(n):
         tau[i, l] = tau[i, l] + v * RB[i, l]
@@ -153,7 +153,7 @@ def lyapunov_n(nm, dg, at, l):
         M[1, 0, l], M[1, 1, l], M[1, 2, l] = t[1], t[3], t[4]
         M[2, 0, l], M[2, 1, l], M[2, 2, l] = t[2], t[4], t[5]
     else:
-        R.crba(ph, n, M, W, l)
+        R.crba(ph, n, M, W, (l,))
     v = 0.0 * S[0, l]
     for i in range(n):
         for j in range(n):
