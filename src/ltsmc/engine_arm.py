@@ -67,42 +67,48 @@ def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> tuple:
 
 
 @register_jitable(error_model="numpy")
-def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, c, fr):
-    """Plant forward dynamics on lane ``c``: the arm's (RNEA + CRBA + Cholesky, its
+def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr):
+    """Plant forward dynamics on ``lanes``: the arm's (RNEA + CRBA + Cholesky, its
     friction in its parameters) or, for ``mdh = EXPLICIT``, the paper's explicit PUMA
     formulas with the joint friction ``fr`` (``ltsmc.friction``) when ``fr[0]`` is set."""
     if mdh == EXPLICIT:
-        out[0, c], out[1, c], out[2, c] = engine._accel_f(
-            pa, c, q[1, c], q[2, c], qd[0, c], qd[1, c], qd[2, c], u[0, c], u[1, c], u[2, c],
-            fr)
+        for c in lanes:
+            out[0, c], out[1, c], out[2, c] = engine._accel_f(
+                pa, c, q[1, c], q[2, c], qd[0, c], qd[1, c], qd[2, c], u[0, c], u[1, c],
+                u[2, c], fr)
     else:
-        R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, (c,))
+        R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, lanes)
 
 
 @register_jitable(error_model="numpy")
-def _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, c, fr):
-    """``substeps`` classical RK4 steps of the plant on lane ``c`` with the torque ``u``
+def _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, lanes, fr):
+    """``substeps`` classical RK4 steps of the plant on ``lanes`` with the torque ``u``
     held; ``K`` (8 + 2, n, lanes) is scratch: k1..k4 of q and qd, the stage state."""
     for _ in range(substeps):
         for i in range(n):
-            K[8, i, c] = q[i, c]
-            K[9, i, c] = qd[i, c]
-        _plant(pa, mdh, n, K[8], K[9], u, K[4], Z, M, W, c, fr)
+            for c in lanes:
+                K[8, i, c] = q[i, c]
+                K[9, i, c] = qd[i, c]
+        _plant(pa, mdh, n, K[8], K[9], u, K[4], Z, M, W, lanes, fr)
         for i in range(n):
-            K[0, i, c] = qd[i, c]
+            for c in lanes:
+                K[0, i, c] = qd[i, c]
         for stage in range(1, 4):
             f = 0.5 * h if stage < 3 else h
             for i in range(n):
-                K[8, i, c] = q[i, c] + f * K[stage - 1, i, c]
-                K[9, i, c] = qd[i, c] + f * K[4 + stage - 1, i, c]
-            _plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, c, fr)
+                for c in lanes:
+                    K[8, i, c] = q[i, c] + f * K[stage - 1, i, c]
+                    K[9, i, c] = qd[i, c] + f * K[4 + stage - 1, i, c]
+            _plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, lanes, fr)
             for i in range(n):
-                K[stage, i, c] = K[9, i, c]
+                for c in lanes:
+                    K[stage, i, c] = K[9, i, c]
         for i in range(n):
-            q[i, c] = q[i, c] + h / 6.0 * (K[0, i, c] + 2.0 * K[1, i, c] + 2.0 * K[2, i, c]
-                                            + K[3, i, c])
-            qd[i, c] = qd[i, c] + h / 6.0 * (K[4, i, c] + 2.0 * K[5, i, c]
-                                              + 2.0 * K[6, i, c] + K[7, i, c])
+            for c in lanes:
+                q[i, c] = q[i, c] + h / 6.0 * (K[0, i, c] + 2.0 * K[1, i, c]
+                                                + 2.0 * K[2, i, c] + K[3, i, c])
+                qd[i, c] = qd[i, c] + h / 6.0 * (K[4, i, c] + 2.0 * K[5, i, c]
+                                                  + 2.0 * K[6, i, c] + K[7, i, c])
 
 
 def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt, substeps,
@@ -124,7 +130,7 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     Z = np.zeros((n, n_runs))
 
     def advance(q, qd, u):
-        _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, slice(None), fr)
+        _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (slice(None),), fr)
 
     engine.reference_loop(law, o, G, nm, n, R_, RD, RDD, noise, meas, ratio, dt, rec_every,
                           q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, advance,
@@ -216,7 +222,7 @@ def _make_runs_loop(control):
                     break
                 for i in range(n):
                     u[i, 0] = ta[i, 0] + noise[b, kd, i]
-                _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, 0, fr)
+                _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (0,), fr)
                 bad = -1
                 for i in range(n):
                     if not (abs(q[i, 0]) <= qmax and abs(qd[i, 0]) <= qdmax):

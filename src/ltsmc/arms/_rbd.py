@@ -159,21 +159,33 @@ def transforms(pa, mdh, n, q, W, lanes):
 
 
 @register_jitable(**JIT)
-def _rnea_forward(pa, n, q, qd, qdd, gravity, W, i, c):
-    """RNEA's outward step for joint ``i`` on lane ``c``: its velocity (W[WV]), its
-    acceleration (W[WA]) and its body force ``f = I a + v x* (I v)`` (W[WF])."""
+def _rnea_base(pa, n, q, qd, qdd, gravity, W, c):
+    """RNEA's outward step for joint 0 on lane ``c``: its parent, the base, is at rest
+    and accelerates upwards against gravity."""
     g = n * NP
+    z = 0.0 * q[0, c]
+    _rnea_forward(pa, q, qd, qdd, W, 0, c, z, z, z, z, z, z, z, z, z,
+                  -gravity * pa[g, c], -gravity * pa[g + 1, c], -gravity * pa[g + 2, c])
+
+
+@register_jitable(**JIT)
+def _rnea_child(pa, q, qd, qdd, W, i, c):
+    """RNEA's outward step for joint ``i > 0`` on lane ``c`` (its parent: joint i - 1)."""
+    j = i - 1
+    _rnea_forward(pa, q, qd, qdd, W, i, c,
+                  W[WV + 0, j, c], W[WV + 1, j, c], W[WV + 2, j, c],
+                  W[WV + 3, j, c], W[WV + 4, j, c], W[WV + 5, j, c],
+                  W[WA + 0, j, c], W[WA + 1, j, c], W[WA + 2, j, c],
+                  W[WA + 3, j, c], W[WA + 4, j, c], W[WA + 5, j, c])
+
+
+@register_jitable(**JIT)
+def _rnea_forward(pa, q, qd, qdd, W, i, c, wx, wy, wz, vx, vy, vz, awx, awy, awz, avx, avy,
+                  avz):
+    """RNEA's outward step for joint ``i`` on lane ``c`` from its parent's velocity
+    ``(w, v)`` and acceleration ``(aw, av)``: its velocity (W[WV]), its acceleration
+    (W[WA]) and its body force ``f = I a + v x* (I v)`` (W[WF])."""
     k = i * NP
-    if i == 0:         # the base: at rest, accelerating upwards against gravity
-        wx = wy = wz = vx = vy = vz = 0.0 * q[0, c]
-        awx = awy = awz = 0.0 * q[0, c]
-        avx, avy, avz = -gravity * pa[g, c], -gravity * pa[g + 1, c], -gravity * pa[g + 2, c]
-    else:
-        j = i - 1
-        wx, wy, wz = W[WV + 0, j, c], W[WV + 1, j, c], W[WV + 2, j, c]
-        vx, vy, vz = W[WV + 3, j, c], W[WV + 4, j, c], W[WV + 5, j, c]
-        awx, awy, awz = W[WA + 0, j, c], W[WA + 1, j, c], W[WA + 2, j, c]
-        avx, avy, avz = W[WA + 3, j, c], W[WA + 4, j, c], W[WA + 5, j, c]
     ux, uy, uz = pa[k + UX, c], pa[k + UX + 1, c], pa[k + UX + 2, c]
     sx, sy, sz = pa[k + BUX, c], pa[k + BUX + 1, c], pa[k + BUX + 2, c]
     qdi, qddi = qd[i, c], qdd[i, c]
@@ -215,15 +227,21 @@ def _rnea_backward(pa, n, qdd, tau, W, i, c):
     tau[i, c] = (pa[k + UX, c] * nx + pa[k + UX + 1, c] * ny + pa[k + UX + 2, c] * nz
                  + pa[k + BUX, c] * fx + pa[k + BUX + 1, c] * fy + pa[k + BUX + 2, c] * fz
                  + pa[k + ARM, c] * qdd[i, c])
-    if i > 0:
-        n0, n1, n2, f0, f1, f2 = _force_to_parent(W, i, c, nx, ny, nz, fx, fy, fz)
-        j = i - 1
-        W[WF + 0, j, c] += n0
-        W[WF + 1, j, c] += n1
-        W[WF + 2, j, c] += n2
-        W[WF + 3, j, c] += f0
-        W[WF + 4, j, c] += f1
-        W[WF + 5, j, c] += f2
+
+
+@register_jitable(**JIT)
+def _rnea_to_parent(W, i, c):
+    """Add joint ``i``'s spatial force (W[WF]) into its parent's, ``i - 1``."""
+    nx, ny, nz = W[WF + 0, i, c], W[WF + 1, i, c], W[WF + 2, i, c]
+    fx, fy, fz = W[WF + 3, i, c], W[WF + 4, i, c], W[WF + 5, i, c]
+    n0, n1, n2, f0, f1, f2 = _force_to_parent(W, i, c, nx, ny, nz, fx, fy, fz)
+    j = i - 1
+    W[WF + 0, j, c] += n0
+    W[WF + 1, j, c] += n1
+    W[WF + 2, j, c] += n2
+    W[WF + 3, j, c] += f0
+    W[WF + 4, j, c] += f1
+    W[WF + 5, j, c] += f2
 
 
 @register_jitable(**JIT)
@@ -240,12 +258,17 @@ def rnea(pa, mdh, n, q, qd, qdd, gravity, friction, tau, W, lanes):
     """Inverse dynamics ``tau = M(q) qdd + C(q, qd) qd + gravity G(q) + friction F(qd)``
     (``gravity``, ``friction`` are 0.0 or 1.0).  Fills the transforms first."""
     transforms(pa, mdh, n, q, W, lanes)
-    for i in range(n):
+    for c in lanes:
+        _rnea_base(pa, n, q, qd, qdd, gravity, W, c)
+    for i in range(1, n):
         for c in lanes:
-            _rnea_forward(pa, n, q, qd, qdd, gravity, W, i, c)
+            _rnea_child(pa, q, qd, qdd, W, i, c)
     for i in range(n - 1, -1, -1):
         for c in lanes:
             _rnea_backward(pa, n, qdd, tau, W, i, c)
+        if i > 0:
+            for c in lanes:
+                _rnea_to_parent(W, i, c)
         if friction != 0.0:
             for c in lanes:
                 tau[i, c] = tau[i, c] + friction * _friction(pa, i, qd, c)
