@@ -152,96 +152,158 @@ def _control(law_id, o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, tanh):
         adaptive_smc_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, 0, tanh)
 
 
-def _make_runs_loop(control):
-    """The loop over runs around ``control`` (a ``register_jitable`` function with
-    :func:`_control`'s signature): the shipped laws' kernel, or one user law's."""
+LANES = 64      # runs per block of the arm kernel (lanes of the block buffer)
 
-    def runs_loop(law_id, o, G, ph, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt, substeps,
-                  rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, act_mode,
-                  act_lim, act_step, act_alpha, TAUC, fr, lo, hi):
-        """Runs ``lo..hi-1``, each a lane of its own (one-lane views of every array)."""
+
+def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: int,
+                     n_g: int, n_st: int, n_dg: int):
+    """The kernel around ``control`` (a ``register_jitable`` function with
+    :func:`_control`'s signature: the shipped laws, or one user law) for one arm shape.
+
+    Runs go in blocks of :data:`LANES`.  Every per-run quantity of a block (parameters,
+    gains, state, torques, the RK4 stages, the models' work arrays) is a row-slice of one
+    block buffer whose width and row offsets are compile-time constants (``n``, the
+    conventions and the widths are closure constants), so the loops over lanes, which are
+    the innermost loops of every stage (``_rbd``, :func:`_rk4`), have affine, provably
+    disjoint accesses and LLVM vectorises them across runs.  The law runs lane by lane
+    (its own joint loops inside)."""
+    from .arms._rbd import NW
+    ns = max(n_st, 1)
+    nd = max(n_dg, 1)
+    o_pa = 0
+    o_ph = o_pa + n_pa
+    o_g = o_ph + n_ph
+    o_x = o_g + n_g                       # q, qd, qm, qdm, tau, ta, u
+    o_st = o_x + 7 * n
+    o_sn = o_st + ns
+    o_dg = o_sn + ns
+    o_k = o_dg + nd                       # RK4 stages (10, n)
+    o_pw = o_k + 10 * n                   # plant: W (NW, n), M (n, n), Z (n)
+    o_nw = o_pw + NW * n + n * n + n      # nominal: W (NW, n), A, RB, S, T (n), M (n, n)
+    rows = o_nw + NW * n + 4 * n + n * n
+    LW = LANES
+
+    def block_loop(law_id, o, G, ph, P, mdh_, n_, R_, RD, RDD, noise, meas, ratio, dt,
+                   substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
+                   act_mode, act_lim, act_step, act_alpha, TAUC, fr, tanh, lo, hi):
+        """Runs ``lo..hi-1`` in blocks of LANES."""
         n_samples = R_.shape[0]
         h = dt / substeps
-        n_st = st0.shape[1]
-        n_dg = DG.shape[2]
         n_meas = meas.shape[1]
-        pa_nom = np.empty((ph.size, 1))
-        pa_nom[:, 0] = ph
-        nm = (mdh, n, pa_nom, np.zeros((R.NW, n, 1)), np.zeros((n, 1)), np.zeros((n, 1)),
-              np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, n, 1)))
-        pa = np.empty((P.shape[1], 1))
-        g = np.empty((G.shape[1], 1))
-        q = np.empty((n, 1))
-        qd = np.empty((n, 1))
-        qm = np.empty((n, 1))
-        qdm = np.empty((n, 1))
-        st = np.empty((n_st, 1))
-        sn = np.empty((n_st, 1))
-        tau = np.empty((n, 1))
-        u = np.empty((n, 1))
-        ta = np.empty((n, 1))              # applied torque (after the actuator)
         rec_cmd = TAUC.shape[1] > 0
-        dg = np.empty((n_dg, 1))
-        K = np.zeros((10, n, 1))
-        W = np.zeros((R.NW, n, 1))
-        M = np.zeros((n, n, 1))
-        Z = np.zeros((n, 1))
-        for b in range(lo, hi):
-            pa[:, 0] = P[b if P.shape[0] > 1 else 0]
-            g[:, 0] = G[b if G.shape[0] > 1 else 0]
-            q[:, 0] = q0[b]
-            qd[:, 0] = qd0[b]
-            st[:, 0] = st0[b]
+        WS = np.zeros((rows, LW))
+        pa = WS[o_pa:o_pa + n_pa]
+        pn = WS[o_ph:o_ph + n_ph]
+        g = WS[o_g:o_g + n_g]
+        q = WS[o_x:o_x + n]
+        qd = WS[o_x + n:o_x + 2 * n]
+        qm = WS[o_x + 2 * n:o_x + 3 * n]
+        qdm = WS[o_x + 3 * n:o_x + 4 * n]
+        tau = WS[o_x + 4 * n:o_x + 5 * n]
+        ta = WS[o_x + 5 * n:o_x + 6 * n]        # applied torque (after the actuator)
+        u = WS[o_x + 6 * n:o_x + 7 * n]         # applied torque plus disturbance
+        st = WS[o_st:o_st + ns]
+        sn = WS[o_sn:o_sn + ns]
+        dg = WS[o_dg:o_dg + nd]
+        K = WS[o_k:o_k + 10 * n].reshape((10, n, LW))
+        Wp = WS[o_pw:o_pw + NW * n].reshape((NW, n, LW))
+        Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
+        Zp = WS[o_pw + NW * n + n * n:o_nw]
+        Wn = WS[o_nw:o_nw + NW * n].reshape((NW, n, LW))
+        o2 = o_nw + NW * n
+        A = WS[o2:o2 + n]
+        RB = WS[o2 + n:o2 + 2 * n]
+        S = WS[o2 + 2 * n:o2 + 3 * n]
+        T = WS[o2 + 3 * n:o2 + 4 * n]
+        Mn = WS[o2 + 4 * n:o2 + 4 * n + n * n].reshape((n, n, LW))
+        nm = (nom_mdh, n, pn, Wn, A, RB, S, T, Mn)
+        alive = np.zeros(LW, dtype=np.bool_)
+        for b0 in range(lo, hi, LW):
+            nl = min(LW, hi - b0)
+            lanes = range(nl)
+            for l in lanes:
+                b = b0 + l
+                for j in range(n_pa):
+                    pa[j, l] = P[b if P.shape[0] > 1 else 0, j]
+                for j in range(n_ph):
+                    pn[j, l] = ph[j]
+                for j in range(n_g):
+                    g[j, l] = G[b if G.shape[0] > 1 else 0, j]
+                for i in range(n):
+                    q[i, l] = q0[b, i]
+                    qd[i, l] = qd0[b, i]
+                for j in range(n_st):
+                    st[j, l] = st0[b, j]
+                alive[l] = True
+            n_alive = nl
             for k in range(n_samples):
                 km = k if n_meas > 1 else 0
                 for i in range(n):
-                    qm[i, 0] = q[i, 0] + meas[b, km, i]
-                    qdm[i, 0] = qd[i, 0] + meas[b, km, n + i]
-                control(law_id, o, g, nm, dt, qm, qdm, R_[k], RD[k], RDD[k], st, sn, tau,
-                        dg, True)
+                    for l in lanes:
+                        qm[i, l] = q[i, l] + meas[b0 + l, km, i]
+                        qdm[i, l] = qd[i, l] + meas[b0 + l, km, n + i]
+                if tanh:
+                    for l in lanes:
+                        control(law_id, o, g, nm, dt, qm, qdm, R_[k], RD[k], RDD[k], st, sn,
+                                tau, dg, l, True)
+                else:
+                    for l in lanes:
+                        control(law_id, o, g, nm, dt, qm, qdm, R_[k], RD[k], RDD[k], st, sn,
+                                tau, dg, l, False)
                 for j in range(n_st):
-                    st[j, 0] = sn[j, 0]
+                    for l in lanes:
+                        st[j, l] = sn[j, l]
                 if act_mode != 0:
-                    engine.actuate(act_mode, tau, ta, act_lim, act_step, act_alpha, k == 0, 0)
+                    for l in lanes:
+                        engine.actuate(act_mode, tau, ta, act_lim, act_step, act_alpha,
+                                       k == 0, l)
                 else:
                     for i in range(n):
-                        ta[i, 0] = tau[i, 0]
+                        for l in lanes:
+                            ta[i, l] = tau[i, l]
                 kd = k // ratio
                 if rec_every > 0 and k % rec_every == 0:
                     row = k // rec_every
-                    for i in range(n):
-                        Q[b, row, i] = q[i, 0]
-                        QD[b, row, i] = qd[i, 0]
-                        TAU[b, row, i] = ta[i, 0]
-                        D[b, row, i] = noise[b, kd, i]
-                        if rec_cmd:
-                            TAUC[b, row, i] = tau[i, 0]
-                    for j in range(n_dg):
-                        DG[b, row, j] = dg[j, 0]
+                    for l in lanes:
+                        if alive[l]:
+                            b = b0 + l
+                            for i in range(n):
+                                Q[b, row, i] = q[i, l]
+                                QD[b, row, i] = qd[i, l]
+                                TAU[b, row, i] = ta[i, l]
+                                D[b, row, i] = noise[b, kd, i]
+                                if rec_cmd:
+                                    TAUC[b, row, i] = tau[i, l]
+                            for j in range(n_dg):
+                                DG[b, row, j] = dg[j, l]
                 if k == n_samples - 1:
                     break
                 for i in range(n):
-                    u[i, 0] = ta[i, 0] + noise[b, kd, i]
-                _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (0,), fr)
-                bad = -1
-                for i in range(n):
-                    if not (abs(q[i, 0]) <= qmax and abs(qd[i, 0]) <= qdmax):
-                        bad = i
-                        break
-                if bad >= 0:
-                    fail[b, 0] = k + 1
-                    fail[b, 1] = bad
+                    for l in lanes:
+                        u[i, l] = ta[i, l] + noise[b0 + l, kd, i]
+                _rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr)
+                for l in lanes:
+                    if alive[l]:
+                        bad = -1
+                        for i in range(n):
+                            if not (abs(q[i, l]) <= qmax and abs(qd[i, l]) <= qdmax):
+                                bad = i
+                                break
+                        if bad >= 0:
+                            fail[b0 + l, 0] = k + 1
+                            fail[b0 + l, 1] = bad
+                            alive[l] = False
+                            n_alive -= 1
+                if n_alive == 0:
                     break
 
-    return runs_loop
-
-
-_runs_loop_py = _make_runs_loop(_control)
+    return block_loop
 
 
 def _digest() -> str:
     root = Path(__file__).resolve().parent
     h = hashlib.sha1(numba.__version__.encode())
+    h.update(" ".join(_LLVM_OPTIONS).encode())
     for f in (root / "engine_arm.py", root / "engine.py", root / "_trig.py",
               root / "arms" / "_rbd.py",
               root / "models" / "_puma560_formulas.py",
@@ -250,77 +312,103 @@ def _digest() -> str:
     return h.hexdigest()[:16]
 
 
-with kernel_cache(f"arm-loop-{_digest()}"):
-    _runs_loop = numba.njit(cache=True, nogil=True, error_model="numpy")(_runs_loop_py)
+# LLVM settings while an arm kernel compiles: inline the formulas into the lane loops,
+# unroll the loops over joints (trip count n <= 8, known at compile time) but never those
+# over lanes (64), and allow the vectoriser the run-time alias checks of the block
+# buffer's views.  Measured on puma560-6, one forward dynamics per lane: 1330 ns with
+# numba's defaults, 520 ns with the inlining and alias budget, 400 ns with the unrolling.
+_LLVM_OPTIONS = engine._LLVM_OPTIONS + ("-unroll-full-max-count=8",
+                                        "-unroll-threshold=20000")
+_LLVM_DEFAULTS = engine._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
+                                          "-unroll-threshold=300")
+
+_kernels: dict = {}
 
 
-_user_kernels: dict = {}
-
-
-def _law_cache_dir(law_n) -> str | None:
-    """The name of a disk-cache folder of its own for one user law (in
-    ``_kernelcache.cache_base()``), keyed by the kernel sources and the law's module file and
-    name (numba keys a cache entry by the loop's source only, so two laws must never share
-    a folder).  None when the law has no source file."""
+def _law_source_key(law_n) -> bytes | None:
+    """The law function's source file contents and name (None: no source file)."""
     import inspect
     fn = getattr(law_n, "py_func", law_n)
     try:
-        src = Path(inspect.getsourcefile(fn) or "")
-        data = src.read_bytes()
+        data = Path(inspect.getsourcefile(fn) or "").read_bytes()
     except (OSError, TypeError):
         return None
-    h = hashlib.sha1(_digest().encode())
-    h.update(data)
-    h.update(f"{fn.__module__}.{fn.__qualname__}".encode())
-    return f"user-law-{h.hexdigest()[:16]}"
+    return data + f"{fn.__module__}.{fn.__qualname__}".encode()
 
 
-def user_kernel(law_n):
-    """The runs loop compiled around a user's n-joint law function, once per process and
-    cached on disk in a folder keyed by the law's source (:func:`_law_cache_dir`).
-    Compilation errors surface in :func:`run_fast` as one line."""
-    if law_n in _user_kernels:
-        return _user_kernels[law_n]
+def kernel_for(law_n, shape: tuple) -> "numba.core.registry.CPUDispatcher":
+    """The block kernel (:func:`_make_block_loop`) around the n-joint law ``law_n`` for
+    the arm ``shape = (n, mdh, nom_mdh, n_pa, n_ph, n_g, n_st, n_dg)``, once per process,
+    cached on disk in a folder of its own keyed by the kernel sources, the law's source
+    and the shape (numba keys a cache entry by the loop's source only, so two kernels
+    must never share a folder).  Shipped laws and user laws are compiled the same way."""
+    key = (law_n, shape)
+    if key in _kernels:
+        return _kernels[key]
     try:
         jit_law = law_n if hasattr(law_n, "py_func") else register_jitable(law_n)
     except Exception as err:  # pragma: no cover - register_jitable rarely fails itself
         raise engine.NotCompiledError(f"law {law_n!r}: {err}") from None
 
     @register_jitable(error_model="numpy")
-    def control(law_id, o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, tanh):
-        jit_law(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, 0, tanh)
+    def control(law_id, o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh):
+        jit_law(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh)
 
-    folder = _law_cache_dir(law_n)
+    src = _law_source_key(law_n)
+    folder = None
+    if src is not None:
+        h = hashlib.sha1(_digest().encode())
+        h.update(src)
+        h.update(repr(shape).encode())
+        folder = f"arm-loop-{h.hexdigest()[:16]}"
     with kernel_cache(folder) if folder is not None else nullcontext():
         kernel = numba.njit(nogil=True, error_model="numpy", cache=folder is not None)(
-            _make_runs_loop(control))
-    _user_kernels[law_n] = kernel
-    return kernel
+            _make_block_loop(control, *shape))
+    _kernels[key] = (kernel, folder)
+    return _kernels[key]
 
 
-def run_fast(law_id: int, args: tuple, threads: int = 1, kernel=None, name: str = "") -> None:
-    """Compiled execution: ``args`` as :func:`run_reference` after ``law`` (with ``ph`` the
-    nominal arm parameters instead of ``nm``); runs split over ``threads``.  ``kernel``:
-    a :func:`user_kernel` (``law_id`` is then ignored); ``name`` names its law in errors."""
-    n_runs = args[15].shape[0]
-    dispatcher = _runs_loop if kernel is None else kernel
-    sig = tuple(numba.typeof(a) for a in (law_id, *args, 0, 0))
-    if kernel is None:
-        dispatcher.compile(sig)
-    else:
-        try:
-            dispatcher.compile(sig)
-        except numba.core.errors.NumbaError as err:
-            first = str(err).strip().splitlines()[0][:200]
-            raise engine.NotCompiledError(
-                f"{name or 'the law'} could not be compiled by numba ({first}); engine "
-                '"reference" (--engine reference) runs any Python law') from None
-    _runs_loop_c = dispatcher
-    threads = max(1, min(int(threads), n_runs))
-    bounds = np.linspace(0, n_runs, threads + 1).astype(int)
+def _compile(kernel, folder, sig) -> None:
+    """Compile (or load from the disk cache) under :data:`_LLVM_OPTIONS`."""
+    import llvmlite.binding as llvm
+    for opt in _LLVM_OPTIONS:
+        llvm.set_option("ltsmc", opt)
+    try:
+        with kernel_cache(folder) if folder is not None else nullcontext():
+            kernel.compile(sig)
+    finally:
+        for opt in _LLVM_DEFAULTS:
+            llvm.set_option("ltsmc", opt)
+
+
+def run_fast(law_n, args: tuple, threads: int = 1, name: str = "", tanh: bool = True
+             ) -> None:
+    """Compiled execution of the n-joint law ``law_n``: ``args`` as :func:`run_reference`
+    after ``law`` (with ``ph`` the nominal arm parameters instead of ``nm``, and the
+    nominal convention ``nom_mdh`` first); runs split over ``threads`` in whole blocks.
+    ``tanh``: whether the law's options may reach ``tanh`` (a libm call, which keeps the
+    law's lane loop scalar); ``name`` names the law in errors."""
+    nom_mdh, o, G, ph, P, mdh, n = args[:7]
+    rest = args[7:]
+    n_runs = rest[9].shape[0]
+    st0, DG = rest[11], rest[18]
+    shape = (int(n), int(mdh), int(nom_mdh), int(P.shape[1]), int(ph.size), int(G.shape[1]),
+             int(st0.shape[1]), int(DG.shape[2]))
+    kernel, folder = kernel_for(law_n, shape)
+    call = (0, o, G, ph, P, mdh, n, *rest, bool(tanh))
+    sig = tuple(numba.typeof(a) for a in (*call, 0, 0))
+    try:
+        _compile(kernel, folder, sig)
+    except numba.core.errors.NumbaError as err:
+        first = str(err).strip().splitlines()[0][:200]
+        raise engine.NotCompiledError(
+            f"{name or 'the law'} could not be compiled by numba ({first}); engine "
+            '"reference" (--engine reference) runs any Python law') from None
+    blocks = -(-n_runs // LANES)
+    threads = max(1, min(int(threads), blocks))
+    bounds = [min(n_runs, LANES * (blocks * i // threads)) for i in range(threads + 1)]
     if threads == 1:
-        _runs_loop_c(law_id, *args, 0, n_runs)
+        kernel(*call, 0, n_runs)
         return
     with ThreadPoolExecutor(threads) as ex:
-        list(ex.map(lambda i: _runs_loop_c(law_id, *args, bounds[i], bounds[i + 1]),
-                    range(threads)))
+        list(ex.map(lambda i: kernel(*call, bounds[i], bounds[i + 1]), range(threads)))

@@ -119,12 +119,6 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                              show_value=False)
     probe_law(controller, "law_n", opts, G, engine_arm.nominal(nom_mdh, n, ph, 1), n,
               control_dt, R, RD, RDD, st0, controller.diagnostics_size())
-    kernel, law_id = None, -1
-    if engine_name == "fast":
-        if engine_arm.is_shipped(controller):
-            law_id = engine_arm.fast_law_id(controller)
-        else:
-            kernel = engine_arm.user_kernel(type(controller).law_n)
     if threads is None:
         threads = min(os.cpu_count() or 1, n_runs)
     meta = {"controller": type(controller).__name__, "gains": controller.describe(),
@@ -147,8 +141,9 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                   float(qd_max), Q, QD, TAU, D, DG, fail, int(act_mode), act_lim, act_step,
                   act_alpha, TAUC, fr)
         if engine_name == "fast":
-            engine_arm.run_fast(max(law_id, 0), (opts, Gc, ph) + common, threads=threads,
-                                kernel=kernel, name=f"{type(controller).__qualname__}.law_n")
+            engine_arm.run_fast(type(controller).law_n, (nom_mdh, opts, Gc, ph) + common,
+                                threads=threads, name=f"{type(controller).__qualname__}.law_n",
+                                tanh=bool(controller.needs_tanh()))
         else:
             nm = engine_arm.nominal(nom_mdh, n, ph, b)
             engine_arm.run_reference(type(controller).law_n, opts, Gc, nm, *common)
