@@ -193,6 +193,60 @@ def test_puma560_alias_is_the_explicit_model():
     np.testing.assert_array_equal(a.mass_matrix(q), Puma560().mass_matrix(q))
 
 
+def test_akb_joints_are_the_mirror_of_corkes_standard_dh_joints():
+    """The sign relation q_AKB = -q_std behind ExplicitArm.qlim, verified, not assumed:
+    with q_std = s q_AKB and tau_std = s tau_AKB the puma560-6 arm (Corke's standard DH,
+    another parameter set) must match the explicit model's gravity torques and inertia
+    matrix within the two data sets' gap (model spec §8.4: |dG2| <= 2.6, |dG3| <= 0.58 N m,
+    off-diagonal |dM| <= 0.06 kg m^2); every other sign vector misses by far more.  Joint
+    1's sign shows only in M's off-diagonal terms (nothing depends on q1)."""
+    import itertools
+    from ltsmc.arms.arm import AKB_FROM_DH_SIGN
+    from ltsmc.models import Puma560
+    std, akb = arms.load("puma560-6"), Puma560()
+    q, _, _ = _states(3, 300, seed=3)
+
+    def gaps(sign):
+        s = np.array(sign)
+        q6 = np.zeros((q.shape[0], 6))
+        q6[:, :3] = s * q
+        g = std.gravity_torque(q6)[:, :3] * s
+        m = std.mass_matrix(q6)[:, :3, :3] * np.outer(s, s)
+        off = ~np.eye(3, dtype=bool)
+        return (np.abs(g - akb.gravity(q)).max(),
+                np.abs(m - akb.mass_matrix(q))[:, off].max())
+
+    g_ok, m_ok = gaps(AKB_FROM_DH_SIGN)
+    assert g_ok < 3.0 and m_ok < 0.06
+    for sign in itertools.product((1.0, -1.0), repeat=3):
+        if sign != tuple(AKB_FROM_DH_SIGN):
+            g, m = gaps(sign)
+            assert g > 15.0 or m > 0.25, sign
+
+
+def test_explicit_arm_range_is_corkes_range_through_the_sign_relation():
+    """ExplicitArm.qlim is the puma560-6 arm's (Corke's standard-DH) range mapped through
+    q_AKB = -q_std: joint 2 stops at +45 deg, joint 3 at +225 deg.  The start pose q = 0
+    is inside; the paper's 5 rad step leaves every joint's range, a 0.5 rad step does
+    not."""
+    from ltsmc.arms.arm import AKB_FROM_DH_SIGN, DH_JOINT_RANGE_DEG, JOINT_RANGE_DEG
+    dh = arms.load("puma560-6").qlim[:3]            # = roboticstoolbox's qlim (tested above)
+    np.testing.assert_allclose(np.deg2rad(DH_JOINT_RANGE_DEG), dh, atol=1e-12)
+    s = np.array(AKB_FROM_DH_SIGN)[:, None]
+    expected = np.sort(s * dh, axis=1)
+    qlim = arms.load("puma560-akb").qlim
+    np.testing.assert_allclose(qlim, expected, atol=1e-12)
+    np.testing.assert_allclose(np.rad2deg(qlim), JOINT_RANGE_DEG, atol=1e-9)
+    np.testing.assert_allclose(np.rad2deg(qlim[1:, 1]), [45.0, 225.0], atol=1e-9)
+    assert np.all(qlim[:, 0] < 0) and np.all(qlim[:, 1] > 0)
+    for lo, hi in qlim:
+        assert not lo <= 5.0 <= hi and lo <= 0.5 <= hi
+        # a pose inside the AKB range is inside Corke's range after the mapping
+    inside = np.random.default_rng(0).uniform(qlim[:, 0], qlim[:, 1], (200, 3))
+    q_std = inside * np.array(AKB_FROM_DH_SIGN)
+    assert np.all((q_std >= dh[:, 0]) & (q_std <= dh[:, 1]))
+
+
 def test_batch_shapes_and_broadcasting():
     arm = arms.load("panda")
     q, qd, qdd = _states(7, 6)

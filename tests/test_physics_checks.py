@@ -56,9 +56,17 @@ def test_bang_bang_profile_has_the_requested_rise_and_distance():
 
 
 def test_the_papers_step_leaves_every_joints_range():
+    """In the explicit model's (AKB) convention: the 5 rad step leaves every joint's range,
+    and the shipped in-range scenarios stay inside it over the whole simulated run."""
     for lo, hi in JOINT_RANGE_DEG:
         assert not (lo <= math.degrees(5.0) <= hi)
         assert lo <= math.degrees(0.5) <= hi                 # the in-range variant fits
+    lim = np.deg2rad(np.array(JOINT_RANGE_DEG))
+    for name in ("smc-step-in-range", "ltsmc-step-in-range"):
+        _, tr = _run(name)
+        q = tr.q[0]
+        assert np.all((q >= lim[:, 0]) & (q <= lim[:, 1])), name
+        assert np.all(np.abs(q[-1] - 0.5) < 0.01)           # and the joints got there
 
 
 def test_continuous_time_boundary_layer_run_matches_the_sampled_data_run():

@@ -14,14 +14,48 @@ from .._validation import ParameterError
 from . import _rbd as R
 from .description import ArmDescription
 
-__all__ = ["Arm", "ExplicitArm", "JOINT_RANGE_DEG"]
+__all__ = ["Arm", "ExplicitArm", "JOINT_RANGE_DEG", "DH_JOINT_RANGE_DEG", "AKB_FROM_DH_SIGN",
+           "akb_range_from_dh"]
 
 Array = NDArray[np.float64]
 
-#: Joint ranges of the PUMA 560 (joints 1-3), degrees, from Corke's model
-#: (roboticstoolbox-python, ``models/DH/Puma560.py``, ``qlim``; also in puma560-6.toml).
-JOINT_RANGE_DEG: tuple[tuple[float, float], ...] = ((-160.0, 160.0), (-45.0, 225.0),
-                                                    (-225.0, 45.0))
+#: Joint ranges of the PUMA 560 (joints 1-3), degrees, as Corke's model gives them
+#: (roboticstoolbox-python, ``models/DH/Puma560.py``, ``qlim``; also in puma560-6.toml):
+#: in *his* standard-DH joint convention ``q_std``, not in the explicit model's.
+DH_JOINT_RANGE_DEG: tuple[tuple[float, float], ...] = ((-160.0, 160.0), (-45.0, 225.0),
+                                                       (-225.0, 45.0))
+#: ``q_AKB = sign * q_std`` per joint (joints 1-3): the explicit model's arm is the mirror
+#: of Corke's standard-DH PUMA (model spec §3.1 and §8.4).  Checked in tests/test_arms.py
+#: against the ``puma560-6`` arm: only this sign vector makes its gravity torques and
+#: inertia matrix agree with the explicit model's (within the two parameter sets' gap).
+AKB_FROM_DH_SIGN: tuple[float, float, float] = (-1.0, -1.0, -1.0)
+
+
+def akb_range_from_dh(dh_range, sign=AKB_FROM_DH_SIGN) -> tuple[tuple[float, float], ...]:
+    """Joint ranges ``(lo, hi)`` in the AKB convention from ranges in the DH convention.
+
+    Parameters
+    ----------
+    dh_range
+        ``(lo, hi)`` per joint, in the standard-DH convention (any unit).
+    sign
+        ``q_AKB = sign * q_std`` per joint.
+
+    Returns
+    -------
+    tuple of (lo, hi)
+        The mapped interval per joint (a sign of -1 swaps and negates its ends).
+    """
+    out = []
+    for (lo, hi), s in zip(dh_range, sign):
+        a, b = sorted((s * lo, s * hi))
+        out.append((a + 0.0, b + 0.0))          # + 0.0: no -0.0
+    return tuple(out)
+
+
+#: The PUMA 560's joint ranges in the explicit (AKB) model's convention, degrees: joint 2
+#: stops at +45 deg (arm lowered) and joint 3 at +225 deg.  ``ExplicitArm.qlim``.
+JOINT_RANGE_DEG: tuple[tuple[float, float], ...] = akb_range_from_dh(DH_JOINT_RANGE_DEG)
 
 
 class _Batch:
@@ -195,7 +229,8 @@ class ExplicitArm:
 
     @property
     def qlim(self) -> Array:
-        """Joint ranges, ``(3, 2)`` rad."""
+        """Joint ranges, ``(3, 2)`` rad, in the AKB convention (Corke's standard-DH ranges
+        mapped through ``q_AKB = -q_std``: :data:`JOINT_RANGE_DEG`)."""
         return np.deg2rad(np.array(JOINT_RANGE_DEG))
 
     def mass_matrix(self, q: ArrayLike) -> Array:

@@ -61,18 +61,37 @@ def _settings(doc: Document, scenarios: dict[str, Scenario], quick: bool) -> Non
     doc.table(["scenario", "law", "λ [1/s]", "K", "switching", "options", "disturbance"], rows)
     doc.p("The resolved scenario of every run (all defaults filled in) is saved beside its "
           "trajectory under `runs/<scenario>/`.")
-    from .physics import JOINT_RANGE_DEG
+    from ..arms.arm import AKB_FROM_DH_SIGN, DH_JOINT_RANGE_DEG, JOINT_RANGE_DEG
     step = float(scenarios["paper-smc"].reference.final[0]) if hasattr(
         scenarios["paper-smc"].reference, "final") else 5.0
     ranges = ", ".join(f"joint {j + 1} {lo:g}° … {hi:g}°" for j, (lo, hi) in
                        enumerate(JOINT_RANGE_DEG))
+    dh = ", ".join(f"{lo:g}° … {hi:g}°" for lo, hi in DH_JOINT_RANGE_DEG)
+    stops = " / ".join(f"{math.radians(hi):.3f}" for _, hi in JOINT_RANGE_DEG)
+    in_range = []
+    for name in ("smc-step-in-range", "ltsmc-step-in-range"):
+        ref = scenarios[name].reference if name in scenarios else None
+        if ref is not None and hasattr(ref, "final"):
+            ok = all(math.radians(lo) <= v <= math.radians(hi)
+                     for (lo, hi), a, b in zip(JOINT_RANGE_DEG, ref.initial, ref.final)
+                     for v in (a, b))
+            in_range.append((name, float(ref.final[0]), ok))
+    rel = ("q_AKB = −q_std on joints 1–3" if all(x < 0 for x in AKB_FROM_DH_SIGN) else
+           ", ".join(f"q{j + 1}_AKB = {'−' if x < 0 else '+'}q{j + 1}_std"
+                     for j, x in enumerate(AKB_FROM_DH_SIGN)))
     doc.p(f"**The paper's step leaves the arm's range.** A {step:g} rad step is "
-          f"{math.degrees(step):.0f}°; the PUMA 560's joint ranges (Corke's model) are "
-          f"{ranges}, so from q = 0 no joint can make it (joint 3 stops at "
-          f"{math.radians(JOINT_RANGE_DEG[2][1]):.3f} rad). The model has no joint stops, so the "
-          "simulation follows the paper; the shipped `smc-step-in-range` and "
-          "`ltsmc-step-in-range` scenarios repeat the experiment with a 0.5 rad step "
-          "(sensitivity table).")
+          f"{math.degrees(step):.0f}°. Corke's model gives the PUMA 560's joint ranges as "
+          f"{dh} in his standard-DH convention; the explicit model's arm is its mirror "
+          f"({rel}, checked against the `puma560-6` arm's gravity torques and inertia "
+          f"matrix), so in the model's convention the ranges are {ranges}: from q = 0 no "
+          f"joint can make it (the upper stops are {stops} rad: joint 2 stops at "
+          f"+{JOINT_RANGE_DEG[1][1]:g}°, joint 3 at +{JOINT_RANGE_DEG[2][1]:g}°). The model "
+          "has no joint stops, so the simulation follows the paper; the shipped "
+          + " and ".join(f"`{n}`" for n, _, _ in in_range)
+          + " scenarios repeat the experiment with a "
+          + " / ".join(f"{x:g}" for x in sorted({x for _, x, _ in in_range})) + " rad step, "
+          + ("inside every joint's range" if all(ok for *_, ok in in_range)
+             else "**outside** the range of some joint") + " (sensitivity table).")
 
 
 _SYMBOL = {"holds": "✓", "does not hold": "✗", "not reached": "—", "not measurable": "—"}
