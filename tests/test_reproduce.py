@@ -2,7 +2,12 @@
 
 import csv
 import json
+import math
+import re
 from html.parser import HTMLParser
+
+import numpy as np
+import pytest
 
 from ltsmc.cli import main
 from ltsmc.experiments.reproduce import CSV_FIELDS
@@ -20,9 +25,32 @@ class _Images(HTMLParser):
             self.tables += 1
 
 
-def test_reproduce_quick_writes_every_output(tmp_path):
-    out = tmp_path / "results"
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    """One `ltsmc reproduce --quick` for every test of this module."""
+    out = tmp_path_factory.mktemp("reproduce") / "results"
     assert main(["reproduce", "--quick", "--quiet", "--out", str(out)]) == 0
+    return out
+
+
+_NUM = r"(—|-?[0-9.]+(?:e[+-]?[0-9]+)?)"
+
+
+def _after(md: str, phrase: str, count: int = 3) -> list[float]:
+    """The ``count`` numbers ``a / b / c`` that follow ``phrase`` in the report."""
+    m = re.search(re.escape(phrase) + r"\s*" + r"\s*/\s*".join([_NUM] * count), md)
+    assert m, phrase
+    return [math.nan if g == "—" else float(g) for g in m.groups()]
+
+
+def _close(printed, exact, digits=3):
+    """Printed with 3 significant digits (ltsmc's fmt)."""
+    for a, b in zip(printed, exact):
+        assert a == pytest.approx(float(f"{b:.{digits}g}"), rel=1e-12), (printed, exact)
+
+
+def test_reproduce_quick_writes_every_output(quick):
+    out = quick
     for name in ("report.md", "report.html", "metrics.csv", "metrics.json", "claims.csv"):
         assert (out / name).stat().st_size > 0, name
     figs = {p.name for p in (out / "figures").glob("*.png")}
@@ -50,3 +78,62 @@ def test_reproduce_quick_writes_every_output(tmp_path):
     assert "Claimed vs measured" in md and "figures/fig3.png" in md
     assert "## Robustness" in md and "plant within the ± band" in md
     assert "bang-bang" in md and "K dt / (2 M₃₃ λ₃)" in md and "like for like" in md
+
+
+def test_report_prints_the_rise_bounds_computed_from_the_model(quick):
+    """The rise-time figures in the report are the physics functions' values (model-only,
+    so the same in --quick): the time-optimal bound at the torque limits, exact stop and
+    5 % past it; the per-joint torque ratios of the constant-acceleration move; the
+    K-limited bound and its acceleration; the paper's rise changes under disturbance."""
+    from ltsmc.actuators import PUMA560_PEAK_TORQUE as L
+    from ltsmc.experiments.claims import CLAIMS
+    from ltsmc.experiments.physics import bang_bang, k_limited_rise, time_optimal_rise
+    from ltsmc.models import Puma560
+    md = (quick / "report.md").read_text()
+    model = Puma560()
+    exact = [time_optimal_rise(model, 5.0, L, j)["rise"] for j in range(3)]
+    over = [time_optimal_rise(model, 5.0, L, j, overshoot=0.05)["rise"] for j in range(3)]
+    _close(_after(md, "its 10–90 % rise is"), exact)
+    _close(_after(md, f"{_fmt3(exact)} s, or"), over)
+    _close(_after(md, "at its limit (the time-optimal bang-bang with gravity, see the tuned "
+                      "section) rises in"), exact)
+    alone = np.array([bang_bang(model, 5.0, 0.4, joints=(j,))["peak_tau"][j] for j in range(3)])
+    ratio = _after(md, "that is")
+    _close(ratio, alone / np.array(L))
+    assert ratio[2] < 1 < min(ratio[:2])                      # joint 3 alone fits its drive
+    kb = k_limited_rise(model, 10.0, 5.0)
+    _close(_after(md, "a_j = max_q Σ_k |(M⁻¹)_jk| K_k ="), kb["accel"])
+    _close(_after(md, "rises faster than accelerating at a_j all the way:"), kb["rise"])
+    _close(_after(md, "braking no harder, takes"), kb["rise_rest_to_rest"])
+    assert "all rise slower than their bound" in md
+    assert "`ltsmc-alpha-unbounded-k10` (rise" in md and "`smc-pid-surface` (rise" in md
+    rise = {c.case: c for c in CLAIMS if c.metric == "rise_time"}
+    a, b = rise["no disturbance"], rise["40% disturbance"]
+    assert (f"grow by {100 * (b.smc / a.smc - 1):.0f} % (SMC, {a.smc:g} → {b.smc:g} s) and "
+            f"{100 * (b.ltsmc / a.ltsmc - 1):.0f} % (LTSMC") in md
+    assert "grow by 25 % (SMC" in md and "and 67 % (LTSMC" in md
+
+
+def _fmt3(values):
+    return " / ".join(f"{v:.3g}" for v in values)
+
+
+def test_report_corrected_sentences(quick):
+    """The sentences the review found wrong are gone and their corrections are there:
+    joint stops in the AKB convention, the robustness wording (each law's own change, joint
+    2 not counted as a win, only the paper's gains tested), the tuned LTSMC's alpha share
+    and its SMC-sign twin."""
+    md = (quick / "report.md").read_text()
+    assert "joint 3 stops at 0.785" not in md and "joint 2 stops at +45°, joint 3 at +225°" in md
+    assert "joint 2 -225° … 45°, joint 3 -45° … 225°" in md
+    assert "inside every joint's range" in md
+    assert "0.50 / 0.51 / 0.29" not in md and "0.496 / 0.507 / 0.291" not in md
+    assert "no difference in robustness was found" not in md
+    assert "| SMC's change | LTSMC's change |" in md
+    assert "Joint 2 is a win for neither" in md and "Only the paper's own gains" in md
+    share = re.search(r"holds α at its upper bound in (every one|[0-9. /]+ %)", md)
+    assert share, "alpha share"
+    obj = re.search(r"LTSMC's tuned λ and K\) on the same seeds, the objective is "
+                    r"([0-9.]+) \[[^]]*\] against LTSMC's ([0-9.]+)", md)
+    assert obj and float(obj.group(1)) == pytest.approx(float(obj.group(2)), rel=1e-2)
+    assert "the optimiser's variation, not an effect of the tuning law" in md

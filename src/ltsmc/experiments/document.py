@@ -8,11 +8,29 @@ from __future__ import annotations
 
 import base64
 import html
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Document"]
+__all__ = ["Document", "fmt", "fmt_joints"]
+
+
+def fmt(v: float, digits: int = 3) -> str:
+    """Compact number; NaN (a quantity that does not exist) is shown as an em dash."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if v == 0:
+        return "0"
+    a = abs(v)
+    if 1e-3 <= a < 1e4:
+        return f"{v:.{digits}g}"
+    return f"{v:.{max(digits - 1, 1)}e}"
+
+
+def fmt_joints(values, digits: int = 3) -> str:
+    """Per-joint values as ``a / b / c`` with :func:`fmt`."""
+    return " / ".join(fmt(float(v), digits) for v in values)
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;margin:2em auto;

@@ -4,38 +4,25 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..actuators import PUMA560_PEAK_TORQUE, PUMA560_TORQUE_SOURCE
+from ..actuators import PUMA560_PEAK_TORQUE
 from ..metrics import StepMetrics
 from ..trajectory import Trajectory
 from .claims import CLAIMS, ClaimRow
-from .document import Document
+from .document import Document, fmt, fmt_joints
 from .scenario import Scenario
+
+if TYPE_CHECKING:
+    from .report_tuned import TunedRuns
 
 __all__ = ["build_report", "fmt"]
 
 
-def fmt(v: float, digits: int = 3) -> str:
-    """Compact number; NaN (a quantity that does not exist) is shown as an em dash."""
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "—"
-    if v == 0:
-        return "0"
-    a = abs(v)
-    if 1e-3 <= a < 1e4:
-        return f"{v:.{digits}g}"
-    return f"{v:.{max(digits - 1, 1)}e}"
-
-
 def _j(values) -> str:
-    return " / ".join(fmt(float(v)) for v in values)
-
-
-def _limits() -> str:
-    """The PUMA's torque limits as shipped (every digit)."""
-    return " / ".join(f"{x:g}" for x in PUMA560_PEAK_TORQUE)
+    return fmt_joints(values)
 
 
 def _settings(doc: Document, scenarios: dict[str, Scenario], quick: bool) -> None:
@@ -134,42 +121,12 @@ def _explanations(doc: Document, sc: dict[str, Scenario], tr: dict[str, Trajecto
     doc.h2("Why the numbers differ")
     smc, lt = m["paper-smc"], m["paper-ltsmc"]
     smcn, ltn = m["paper-smc-noise"], m["paper-ltsmc-noise"]
-    t_after = sc["paper-smc"].simulation.duration - 1.0
     K = sc["paper-smc"].controller.K
-    items = []
-    from .physics import bang_bang, coupled_layer_offsets, sign_offset_bound
+    from .physics import coupled_layer_offsets, sign_offset_bound
+    from .report_rise import rise_items
     from ..models import Puma560
     plant = Puma560(sc["paper-smc"].plant)
-    rise_claim = 0.4
-    step = 5.0
-    alone = np.array([bang_bang(plant, step, rise_claim, joints=(j,))["peak_tau"][j]
-                      for j in range(3)])
-    together = bang_bang(plant, step, rise_claim)
-    fr = tr["smc-fast-reaching"]
-    items.append(
-        f"**Rise time.** Measured SMC rise times are {_j(smc.rise_time[0])} s. The reaching-"
-        f"time estimate |S(0)| M_ii / K is {_j(smc.reaching_bound[0])} s with K = {K[0]:g} N m; "
-        f"measured reaching times (|S| ≤ φ) are {_j(smc.reaching_time[0])} s, against "
-        f"{t_after:g} s of run after the step. Joint 2 (S(0) = λ₂·5 = 30 rad/s, M₂₂ ≈ 6.8 kg m²) "
-        "cannot finish its reaching phase within the run, so it never rises to 90 %. Even with "
-        "instant reaching, on the sliding surface e decays as exp(−λt), whose 10–90 % time is "
-        f"ln 9 / λ = {_j(np.log(9) / np.array(sc['paper-smc'].controller.lam))} s: with λ₁ = 1 "
-        f"no joint-1 rise time near {rise_claim:g} s is possible. What a {rise_claim:g} s rise "
-        f"of the {step:g} rad step physically needs: bang-bang (accelerate, then brake, "
-        f"{together['T']:.3f} s in all) at a peak acceleration of {together['a']:.1f} rad/s² "
-        f"both ways, which with the AKB model takes {_j(alone)} N m on each joint moving "
-        f"alone and {_j(together['peak_tau'])} N m with all three moving together "
-        "(inverse dynamics along the profile, `experiments/physics.py`). Against the PUMA 560 "
-        f"maximum joint torques, {_limits()} N m ({PUMA560_TORQUE_SOURCE}), "
-        "that is "
-        f"{_j(alone / np.array(PUMA560_PEAK_TORQUE))}× the limit per joint alone and "
-        f"{_j(together['peak_tau'] / np.array(PUMA560_PEAK_TORQUE))}× with all three moving: "
-        "the printed rise time is out of the drives' reach wherever the ratio exceeds 1. "
-        "The shipped fast-reaching "
-        f"variant (K_D = 50 1/s in acceleration units) reaches {_j(m['smc-fast-reaching'].rise_time[0])} s "
-        f"at peak torques of {_j(np.abs(fr.tau[0]).max(axis=0))} N m, far more than that "
-        "requirement (it is a high-gain loop, not a time-optimal one), and joint 1 still "
-        "rises on its λ₁ = 1 surface.")
+    items = rise_items(sc, tr, m)
     step_sample = 5.0 / math.sqrt(tr["paper-smc"].t[tr["paper-smc"].t >= 1.0].size)
     items.append(
         f"**RMS and steady-state error.** The RMS over the post-step window includes the 5 rad "
@@ -399,208 +356,12 @@ def _sensitivity(doc: Document, sc: dict[str, Scenario], m: dict[str, StepMetric
           "changed.")
 
 
-def _robustness(doc: Document, robust: dict[tuple[str, str], StepMetrics]) -> None:
-    from ..studies.analysis import describe, paired
-    from .reproduce import ROBUST_CONDITIONS
-    conds = [c for c, _ in ROBUST_CONDITIONS]
-    n = robust[(conds[0], "SMC")].rms_ss.shape[0]
-    doc.h2("Robustness: several seeds, plant ≠ model, measurement noise")
-    doc.p(f"The paper's noisy scenarios (40 % disturbance) over {n} seeds per condition; run i "
-          "of every cell draws the same disturbance, plant and sensor noise, so SMC (sat) and "
-          "LTSMC (sign) are compared on paired runs. Plant within the ± band: every AKB "
-          "constant drawn uniformly within its published tolerance; payload: a point mass at "
-          "the wrist centre the controller does not know; measurement noise: white, on the q "
-          "and q̇ the controller sees. Mean [95 % CI] of the settled RMS error (last 1 s) and "
-          "the paired difference LTSMC − SMC; 'lower' is the share of runs where LTSMC's is "
-          "lower.")
-
-    def ci(d):
-        return f"{fmt(d['mean'])} [{fmt(d['ci_lo'])}, {fmt(d['ci_hi'])}]"
-
-    rows = []
-    for cond in conds:
-        a, b = robust[(cond, "SMC")], robust[(cond, "LTSMC")]
-        for j in range(3):
-            p = paired(a.rms_ss[:, j], b.rms_ss[:, j])
-            failed = int((a.failed[:, 0] >= 0).sum() + (b.failed[:, 0] >= 0).sum())
-            rows.append([cond, str(j + 1), ci(describe(a.rms_ss[:, j])),
-                         ci(describe(b.rms_ss[:, j])),
-                         f"{fmt(p['mean_diff'])} [{fmt(p['ci_lo'])}, {fmt(p['ci_hi'])}]",
-                         f"{100 * p['frac_b_lower']:.0f} %", str(failed)])
-    doc.table(["condition", "joint", "SMC rms_ss [rad]", "LTSMC rms_ss [rad]",
-               "LTSMC − SMC", "lower", "diverged"], rows)
-    nom = conds[0]
-    deg = []
-    for cond in conds[1:]:
-        parts = []
-        for j in range(3):
-            dsm = robust[(cond, "SMC")].rms_ss[:, j] - robust[(nom, "SMC")].rms_ss[:, j]
-            dlt = robust[(cond, "LTSMC")].rms_ss[:, j] - robust[(nom, "LTSMC")].rms_ss[:, j]
-            p = paired(dsm, dlt)
-            parts.append(f"joint {j + 1} {fmt(p['mean_diff'])} [{fmt(p['ci_lo'])}, "
-                         f"{fmt(p['ci_hi'])}]")
-        deg.append(f"{cond}: " + "; ".join(parts))
-    doc.p("Degradation from the nominal plant, LTSMC's minus SMC's (paired, rad; a CI that "
-          "contains 0 means no difference in robustness was found):")
-    doc.ul(deg)
-    doc.p("These pairs differ in the switching function as well as in the tuning (the "
-          "paper's pairing: SMC with a boundary layer, LTSMC with sign switching). A "
-          "boundary layer leaves an offset wherever an unmodelled torque (such as the "
-          "payload's gravity) must be carried inside the layer, and sign switching rejects "
-          "it at the price of chattering; `ltsmc study same-switching` separates the two "
-          "effects with equal switching functions.")
-
-
-def _continuous(doc: Document, cont: dict[str, dict], tr: dict[str, Trajectory]) -> None:
-    from ..metrics import total_variation_rate
-    from .reproduce import CONTINUOUS_MAX_EVALS
-    doc.h2("Continuous time, variable step: can the solver hide the chattering?")
-    doc.p("A Simulink model of the paper would by default integrate with ode45 (Dormand–Prince "
-          "RK45, relative tolerance 1e-3), evaluating the controller at every solver stage "
-          "instead of holding it over a 1 ms sample. The same runs with scipy's "
-          "`solve_ivp(method=\"RK45\", rtol=1e-3, atol=1e-6)`, the error integral as a state, "
-          "the same held disturbance values (`experiments/continuous.py`); torque TV on a "
-          "1 kHz dense output, at the solver's own steps, and in the sampled-data run over the "
-          "same window:")
-    rows = []
-    for name, r in cont.items():
-        t, tau = r["t"], r["tau"]
-        k = t >= 1.0
-        if k.sum() > 1:
-            tv_dense = [total_variation_rate(t[k], tau[k, j]) for j in range(3)]
-            ks = r["t_steps"] >= 1.0
-            tv_steps = [total_variation_rate(r["t_steps"][ks], r["tau_steps"][ks, j])
-                        for j in range(3)]
-            n = t.size
-            tv_samp = [total_variation_rate(tr[name].t[1000:n], tr[name].tau[0, 1000:n, j])
-                       for j in range(3)]
-            dq = np.abs(r["q"][-1] - tr[name].q[0, n - 1])
-            cells = [_j(tv_dense), _j(tv_steps), _j(tv_samp), _j(dq)]
-        else:
-            cells = ["—", "—", "—", "—"]
-        status = (f"stalled at t = {fmt(r['stalled_at'])} s after {r['evals']:,} evaluations"
-                  if r["stalled_at"] is not None else
-                  f"reached {fmt(r['reached'])} s in {r['t_steps'].size - 1:,} steps")
-        rows.append([name, status, *cells])
-    doc.table(["scenario", "solver", "TV dense 1 kHz [N m/s]", "TV at solver steps",
-               "TV sampled-data", "q − q_sampled at the end, abs [rad]"], rows)
-    stalled = [n for n, r in cont.items() if r["stalled_at"] is not None]
-    smooth = [n for n, r in cont.items() if r["stalled_at"] is None]
-    doc.p(("With a boundary layer the continuous-time run and the sampled-data run agree "
-           f"({', '.join(smooth)}): the 1 ms zero-order hold changes little. " if smooth else "")
-          + (f"With sign switching ({', '.join(stalled)}) the solver's step collapses as soon "
-             "as S reaches 0 (with the disturbance from the first instants, without it once "
-             "numerical noise makes S nonzero), and it does not get past that point within "
-             f"{CONTINUOUS_MAX_EVALS:,} evaluations; an ode45 model of the law as printed "
-             "meets the same discontinuity. So a variable-step solver does not turn the "
-             "printed sign law into a smooth torque: a smooth figure needs a boundary layer "
-             "(or another smoothing) in the model, or a plot that hides the switching." if
-             stalled else ""))
-
-
-def _nanmean(x, axis=None):
-    """Mean ignoring NaN; NaN (no warning) where nothing is finite (e.g. never risen)."""
-    import warnings
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return np.nanmean(x, axis=axis)
-
-
-def _below_bound(tuned: dict[str, StepMetrics], bound: list[float]) -> str:
-    """A sentence naming the tuned laws whose mean rise beats the single-joint figure."""
-    beat = [f"{law} on joint {j + 1} ({_nanmean(m.rise_time[:, j]):.3g} s)"
-            for law, m in tuned.items() for j in range(3)
-            if _nanmean(m.rise_time[:, j]) < bound[j]]
-    if not beat:
-        return " No tuned law rises faster than that on any joint."
-    return (" It is a scale, not a strict bound: with all three joints moving, the gravity "
-            "and inertia a joint sees change with the others' angles, and " + "; ".join(beat)
-            + " rise faster.")
-
-
-def _tuned_figure(tuned: dict[str, StepMetrics], bound: list[float], path: Path) -> Path:
-    """Mean rise time per law and joint, beside the single-joint bang-bang figure."""
-    from ..plotting import plt, save_figure
-    laws = list(tuned)
-    fig, ax = plt.subplots(figsize=(8, 4))
-    width = 0.8 / len(laws)
-    for i, law in enumerate(laws):
-        rise = _nanmean(tuned[law].rise_time, axis=0)
-        ax.bar(np.arange(3) + (i - (len(laws) - 1) / 2) * width, rise, width, label=law)
-    for j, b in enumerate(bound):
-        ax.hlines(b, j - 0.45, j + 0.45, colors="k", linestyles="--",
-                  label="bang-bang at the limit, joint alone" if j == 0 else None)
-    ax.set_xticks(range(3), [f"joint {j + 1}" for j in range(3)])
-    ax.set_ylabel("10-90 % rise time [s]")
-    ax.legend(fontsize=7, ncol=2)
-    ax.grid(True, axis="y", alpha=0.3)
-    fig.tight_layout()
-    return save_figure(fig, path)
-
-
-def _tuned(doc: Document, tuned: dict[str, StepMetrics], figures_dir: Path | None = None
-           ) -> None:
-    """Section: the laws tuned fairly by ``ltsmc tune paper-fair`` under the torque limits."""
-    from ..models import Puma560
-    from ..studies.analysis import describe, paired
-    from ..tuning import load_tuning
-    from .physics import fastest_bang_bang_rise
-    tu = load_tuning("paper-fair")
-    doc.h2("Tuned fairly under the PUMA's torque limits")
-    n = next(iter(tuned.values())).rise_time.shape[0]
-
-    def objective(m: StepMetrics):
-        return sum(w * getattr(m, k).sum(axis=1) for k, w in tu.objective.items())
-
-    bound = [fastest_bang_bang_rise(Puma560(), 5.0, PUMA560_PEAK_TORQUE, j) for j in range(3)]
-    doc.p(
-        "`ltsmc tune paper-fair` tuned six laws with the same budget "
-        f"({tu.budget} CMA-ES candidates each, {tu.seeds} tuning runs per candidate), the same "
-        "objective (" + " + ".join(f"{w:g}·{k}" for k, w in tu.objective.items()) + ") and "
-        "the same constraint (" + ", ".join(f"{k} ≤ {v:g}" for k, v in tu.constraints.items())
-        + f") on the paper's experiment with the drives saturating at {_limits()}"
-        f" N m ({PUMA560_TORQUE_SOURCE}). The tuned gains "
-        "ship as the scenarios `paper-fair-<law>`; below, each runs on "
-        f"{n} seeds the tuner never saw. For scale: the fastest 10–90 % rise a bang-bang move "
-        "of one joint alone can make within its limit (inverse dynamics along the profile, the "
-        f"other joints at 0) is {_j(bound)} s." + _below_bound(tuned, bound))
-    rows = []
-    for law, m in tuned.items():
-        d = describe(objective(m))
-        rise = _nanmean(m.rise_time, axis=0)
-        rows.append([law, f"{d['mean']:.4g} [{d['ci_lo']:.4g}, {d['ci_hi']:.4g}]", _j(rise),
-                     _j(_nanmean(m.overshoot_pct, axis=0)),
-                     _j(_nanmean(m.tv_per_s, axis=0)),
-                     _j(_nanmean(m.saturation_fraction, axis=0))])
-    doc.table(["law", "objective, mean [95 % CI]", "rise [s]", "overshoot [%]",
-               "torque TV [N m/s]", "saturated share"], rows)
-    if figures_dir is not None:
-        fig = _tuned_figure(tuned, bound, Path(figures_dir) / "tuned_rise.png")
-        doc.image(fig, f"figures/{fig.name}", "Rise times of the laws tuned by paper-fair "
-                  "(mean over the unseen seeds) beside the fastest bang-bang rise of each "
-                  "joint alone within its torque limit.")
-    items = []
-    for a, b in (("smc-sign", "ltsmc"), ("smc-sat", "ltsmc")):
-        p = paired(objective(tuned[a]), objective(tuned[b]))
-        verdict = ("LTSMC is better" if p["ci_hi"] < 0 else "LTSMC is worse" if p["ci_lo"] > 0
-                   else "no difference found")
-        items.append(f"LTSMC − {a}: objective difference "
-                     f"{p['mean_diff']:.4g} [{p['ci_lo']:.4g}, {p['ci_hi']:.4g}] (95 % CI, paired "
-                     f"over {p['n']} seeds; LTSMC lower in {100 * p['frac_b_lower']:.0f} % of "
-                     f"runs): {verdict}.")
-    best = min(tuned, key=lambda k: float(_nanmean(objective(tuned[k]))))
-    items.append(f"Best objective: `{best}`. LTSMC keeps the paper's sign switching, so it is "
-                 "compared like for like with SMC-sign; with a boundary layer (SMC-sat) the "
-                 "chattering term is far smaller.")
-    doc.ul(items)
-
-
 def build_report(scenarios: dict[str, Scenario], trajs: dict[str, Trajectory],
                  metrics: dict[str, StepMetrics], claims: list[ClaimRow],
                  figures: dict[str, Path], out: Path, quick: bool,
                  robust: dict[tuple[str, str], StepMetrics] | None = None,
                  continuous: dict[str, dict] | None = None,
-                 tuned: dict[str, StepMetrics] | None = None) -> Document:
+                 tuned: "TunedRuns | None" = None) -> Document:
     doc = Document("Reproduction of LTSMC vs SMC on the PUMA 560 (joints 1–3)")
     held = sum(c.verdict == "holds" for c in claims)
     doc.p("This report runs the paper's experiment as the project's specification defines it "
@@ -619,11 +380,14 @@ def build_report(scenarios: dict[str, Scenario], trajs: dict[str, Trajectory],
     _explanations(doc, scenarios, trajs, metrics)
     _sensitivity(doc, scenarios, metrics)
     if robust:
-        _robustness(doc, robust)
+        from .report_robust import robustness_section
+        robustness_section(doc, robust, scenarios)
     if continuous:
-        _continuous(doc, continuous, trajs)
+        from .report_robust import continuous_section
+        continuous_section(doc, continuous, trajs)
     if tuned:
-        _tuned(doc, tuned, out / "figures")
+        from .report_tuned import tuned_section
+        tuned_section(doc, tuned, out / "figures")
     doc.h2("Figures")
     captions = {
         "fig3": "Fig. 3 — joint positions and reference, no disturbance (SMC vs LTSMC).",

@@ -15,6 +15,7 @@ from ..trajectory import Trajectory, atomic_write_text
 from .claims import evaluate_claims
 from .outputs import csv_text, dumps_json
 from .report import build_report
+from .report_tuned import run_tuned
 from .scenario import Scenario, load_scenario, shipped_scenario_path
 
 __all__ = ["reproduce", "RUNS", "Run"]
@@ -129,25 +130,6 @@ def run_robustness(quick: bool) -> dict[tuple[str, str], StepMetrics]:
     return out
 
 
-TUNED_LAWS = ("smc-sat", "smc-sign", "ltsmc", "super-twisting", "adaptive-smc",
-              "computed-torque")
-TUNED_SEEDS = 50
-
-
-def run_tuned(quick: bool) -> dict[str, StepMetrics]:
-    """The shipped tuned scenarios of ``ltsmc tune paper-fair`` (``paper-fair-<law>``) over
-    ``TUNED_SEEDS`` seeds, run indices after the tuning's own tuning and evaluation runs
-    (so these seeds were never seen by the tuner)."""
-    out = {}
-    for law in TUNED_LAWS:
-        sc = load_scenario(shipped_scenario_path(f"paper-fair-{law}"))
-        sc = sc.replace({"simulation.record": "metrics",
-                         **({"simulation.duration": QUICK_DURATION} if quick else {})})
-        n = 4 if quick else TUNED_SEEDS
-        out[law] = sc.run_metrics(runs=list(range(1000, 1000 + n)), raise_on_failure=False)
-    return out
-
-
 CONTINUOUS_RUNS = ("paper-smc-noise", "paper-ltsmc-noise", "paper-ltsmc")
 CONTINUOUS_MAX_EVALS = 2000
 
@@ -230,7 +212,7 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     robust = run_robustness(quick)
     _say(progress, f"robustness: {len(robust)} batches of seeded runs in "
                    f"{time.perf_counter() - t_rob:.1f} s")
-    tuned = run_tuned(quick)
+    tuned = run_tuned(quick, QUICK_DURATION)
     t_c = time.perf_counter()
     continuous = run_continuous(quick)
     _say(progress, f"continuous-time (RK45) runs in {time.perf_counter() - t_c:.1f} s")
