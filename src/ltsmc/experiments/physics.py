@@ -12,17 +12,19 @@ varies along the move; the code still evaluates the model at every state).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..arms.arm import JOINT_RANGE_DEG
-from ..models import Puma560
+from ..models import Puma560, Puma560Constants
 
 __all__ = ["coupled_layer_offsets", "sign_offset_bound", "bang_bang",
            "fastest_constant_acceleration_rise", "constant_acceleration_rise",
-           "time_optimal_rise", "switching_acceleration_bound", "k_limited_rise",
+           "time_optimal_rise", "time_optimal_rises", "switching_acceleration_bound",
+           "k_limited_rise",
            "JOINT_RANGE_DEG"]
 
 #: The 10-90 % rise-time levels (fractions of the step), as ltsmc.metrics.rise_time.
@@ -221,6 +223,28 @@ def time_optimal_rise(model: Puma560, step: float, limit, joint: int, overshoot:
                 for i in range(2))
     return {"rise": t90 - t10, "t10": t10, "t90": t90, "switch": x_s, "t_switch": t_s,
             "stop": stop, "T": float(down.t_events[0][0])}
+
+
+@functools.lru_cache(maxsize=16)
+def time_optimal_rises(constants: Puma560Constants, step: float, limit: tuple[float, ...],
+                       overshoot: float = 0.0) -> tuple[float, float, float]:
+    """:func:`time_optimal_rise` of joints 1-3 from q = 0, cached (the report quotes the
+    same figures in several sections).
+
+    Parameters
+    ----------
+    constants
+        The model's constants (hashable, e.g. ``Puma560Constants()``).
+    step, limit, overshoot
+        As for :func:`time_optimal_rise` (``limit`` a tuple).
+
+    Returns
+    -------
+    tuple of float
+        The 10-90 % rise per joint, s.
+    """
+    model = Puma560(constants)
+    return tuple(time_optimal_rise(model, step, limit, j, overshoot)["rise"] for j in range(3))
 
 
 def switching_acceleration_bound(model: Puma560, K, grid: int = 181

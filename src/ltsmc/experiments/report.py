@@ -362,14 +362,23 @@ def build_report(scenarios: dict[str, Scenario], trajs: dict[str, Trajectory],
                  robust: dict[tuple[str, str], StepMetrics] | None = None,
                  continuous: dict[str, dict] | None = None,
                  tuned: "TunedRuns | None" = None) -> Document:
+    from ..models import Puma560Constants
+    from .physics import time_optimal_rises
     doc = Document("Reproduction of LTSMC vs SMC on the PUMA 560 (joints 1–3)")
+    rise = next(c.smc for c in CLAIMS if c.case == "no disturbance" and c.metric == "rise_time")
+    optimal = time_optimal_rises(Puma560Constants(), float(
+        scenarios["paper-smc"].reference.amplitude[0]), PUMA560_PEAK_TORQUE)
     held = sum(c.verdict == "holds" for c in claims)
     doc.p("This report runs the paper's experiment as the project's specification defines it "
           "(experiment-spec.md §4), measures what the paper measures (§5) and puts each claimed "
           f"number beside the measured one. In short: {held} of {len(claims)} joint-level "
           "comparisons hold. The paper's rise times and 1e-12-level errors cannot come from its "
-          "printed gains (and a 0.4 s rise of a 5 rad step needs more torque than the PUMA's "
-          "drives give); LTSMC with sign switching chatters more, not less, than SMC with a "
+          f"printed gains (and a joint moving alone at the PUMA's torque limits rises at best "
+          f"in {fmt_joints(optimal)} s, so "
+          + (" and ".join(f"joint {j + 1}" for j in range(3) if optimal[j] > rise)
+             + f" cannot make the paper's {rise:g} s even alone" if max(optimal) > rise else
+             f"each joint alone could make the paper's {rise:g} s")
+          + "); LTSMC with sign switching chatters more, not less, than SMC with a "
           "boundary layer, and with the same switching function the two chatter alike, so the "
           "difference is the boundary layer, not the tuning; and with the integral term the "
           "tuning factor α saturates at 1, so LTSMC mostly behaves as SMC. Nothing below was "

@@ -65,7 +65,7 @@ def rise_items(sc: dict[str, Scenario], tr: dict[str, Trajectory],
                m: dict[str, StepMetrics]) -> list[str]:
     """The rise-time items of "Why the numbers differ"."""
     from ..models import Puma560
-    from .physics import bang_bang, k_limited_rise, time_optimal_rise
+    from .physics import bang_bang, k_limited_rise, time_optimal_rises
     smc, lt = m["paper-smc"], m["paper-ltsmc"]
     ctrl = sc["paper-smc"].controller
     K = np.asarray(ctrl.K, dtype=float)
@@ -77,7 +77,7 @@ def rise_items(sc: dict[str, Scenario], tr: dict[str, Trajectory],
     alone = np.array([bang_bang(plant, step, rise_claim, joints=(j,))["peak_tau"][j]
                       for j in range(3)])
     together = bang_bang(plant, step, rise_claim)
-    optimal = np.array([time_optimal_rise(plant, step, lim, j)["rise"] for j in range(3)])
+    optimal = np.array(time_optimal_rises(plant.constants(), step, PUMA560_PEAK_TORQUE))
     can = [j + 1 for j in range(3) if optimal[j] <= rise_claim]
     cannot = [j + 1 for j in range(3) if optimal[j] > rise_claim]
 

@@ -138,10 +138,10 @@ def _tuned_figure(tuned: dict[str, StepMetrics], exact, over, path: Path) -> Pat
 
 def tuned_section(doc: Document, runs: TunedRuns, figures_dir: Path | None = None) -> None:
     """Section: the laws tuned fairly by ``ltsmc tune paper-fair`` under the torque limits."""
-    from ..models import Puma560
+    from ..models import Puma560Constants
     from ..studies.analysis import describe, paired
     from ..tuning import load_tuning
-    from .physics import time_optimal_rise
+    from .physics import time_optimal_rises
     tuned = runs.metrics
     tu = load_tuning("paper-fair")
     limits = " / ".join(f"{x:g}" for x in PUMA560_PEAK_TORQUE)
@@ -152,10 +152,8 @@ def tuned_section(doc: Document, runs: TunedRuns, figures_dir: Path | None = Non
         return sum(w * getattr(m, k).sum(axis=1) for k, w in tu.objective.items())
 
     over_pct = float(tu.constraints.get("overshoot_pct", 5.0))
-    model = Puma560()
-    exact = [time_optimal_rise(model, 5.0, PUMA560_PEAK_TORQUE, j)["rise"] for j in range(3)]
-    over = [time_optimal_rise(model, 5.0, PUMA560_PEAK_TORQUE, j, overshoot=over_pct / 100)
-            ["rise"] for j in range(3)]
+    exact = time_optimal_rises(Puma560Constants(), 5.0, PUMA560_PEAK_TORQUE)
+    over = time_optimal_rises(Puma560Constants(), 5.0, PUMA560_PEAK_TORQUE, over_pct / 100)
     mean_rise = {law: _nanmean(m.rise_time, axis=0) for law, m in tuned.items()}
     fastest = [min(tuned, key=lambda law: np.nan_to_num(mean_rise[law][j], nan=np.inf))
                for j in range(3)]
