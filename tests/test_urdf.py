@@ -118,6 +118,23 @@ def test_urdf_scenario_runs(tmp_path):
     assert sc.run_metrics().final_error.shape == (1, 2)
 
 
+def test_urdf_arm_in_two_blocks_equals_the_reference(tmp_path):
+    """A URDF chain (fixed origins, Rodrigues rotation: the branch that once compiled
+    wrongly under a larger inlining budget) in the lane-blocked kernel: 70 runs, two
+    blocks, equal to the numpy loop to the bit."""
+    from ltsmc import simulate
+    from ltsmc.controllers import SMC
+    from ltsmc.disturbances import BandLimitedWhiteNoise
+    from ltsmc.references import Step
+    arm = arms.load(_write(tmp_path, PLANAR))
+    kw = dict(duration=0.1, batch=70, seed=2, disturbance=BandLimitedWhiteNoise(rms=0.5),
+              reference=Step(final=(0.5, 0.2), time=0.02, joints=2))
+    a = simulate(SMC(model=arm, lam=5.0, K=20.0), engine_name="reference", **kw)
+    b = simulate(SMC(model=arm, lam=5.0, K=20.0), **kw)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.diagnostics["S"], b.diagnostics["S"])
+
+
 @pytest.mark.parametrize("change, msg", [
     (('<link name="l1"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>', '<link name="l1">'
       '<inertial><origin xyz="0.5 0 0"/><mass value="-1"/>'), "link 'l1' has a non-positive "

@@ -7,8 +7,9 @@ functions (``law_n``).
 
 * :func:`run_reference`: a Python loop over time, numpy over the batch (the oracle; any
   Python law written on lane-major components runs here).
-* :func:`run_fast`: numba, one run at a time per thread (each run is one lane: the same
-  functions on one-lane views).  Not yet lane-blocked like the PUMA kernel.
+* :func:`run_fast`: numba, runs in blocks of :data:`LANES` lanes (one kernel per law and
+  arm shape, :func:`kernel_for`); the plant's loops over lanes are vectorised by LLVM, the
+  law runs lane by lane.
 
 Both fill the same output arrays; without friction they agree to the last bit.
 """
@@ -34,29 +35,18 @@ from .controllers.smc import smc_law_n
 from .controllers._sliding import EXPLICIT
 from .controllers.super_twisting import super_twisting_law_n
 
-__all__ = ["run_reference", "run_fast", "LAW_FUNCTIONS", "fast_law_id", "user_kernel"]
+__all__ = ["run_reference", "run_fast", "kernel_for", "is_shipped", "LANES"]
 
-#: n-joint law functions compiled into the fast arm kernel, by the shipped laws' ids
-LAW_FUNCTIONS = {0: computed_torque_law_n, 1: smc_law_n, 2: ltsmc_law_n,
-                 3: super_twisting_law_n, 4: adaptive_smc_law_n}
+#: the shipped laws' n-joint functions (a shipped law on the paper's PUMA runs in the
+#: PUMA kernel with its 3-joint function; any other n-joint law runs here)
+SHIPPED_LAWS_N = (computed_torque_law_n, smc_law_n, ltsmc_law_n, super_twisting_law_n,
+                  adaptive_smc_law_n)
 
 
 def is_shipped(controller) -> bool:
-    """Whether the controller's n-joint law is one compiled into :data:`_runs_loop`."""
-    cls = type(controller)
-    law_id = getattr(cls, "law_id", None)
-    return law_id in LAW_FUNCTIONS and LAW_FUNCTIONS[law_id] is getattr(cls, "law_n", None)
-
-
-def fast_law_id(controller) -> int:
-    """As :func:`ltsmc.engine.fast_law_id`, for the n-joint laws."""
-    cls = type(controller)
-    law_id = getattr(cls, "law_id", None)
-    if law_id in LAW_FUNCTIONS and LAW_FUNCTIONS[law_id] is getattr(cls, "law_n", None):
-        return law_id
-    raise engine.NotCompiledError(
-        f"the n-joint law of {cls.__module__}.{cls.__qualname__} is not compiled into the "
-        'fast engine; engine "reference" (--engine reference) runs any Python law')
+    """Whether the controller's n-joint law is a shipped law's own (not overridden)."""
+    law_n = getattr(type(controller), "law_n", None)
+    return any(law_n is f for f in SHIPPED_LAWS_N)
 
 
 def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> tuple:
@@ -137,28 +127,14 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
                           (act_mode, act_lim, act_step, act_alpha), TAUC)
 
 
-@register_jitable(error_model="numpy")
-def _control(law_id, o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, tanh):
-    """The law on lane 0 of one-lane arrays (branch on the id, tanh allowed)."""
-    if law_id == 0:
-        computed_torque_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, 0, tanh)
-    elif law_id == 1:
-        smc_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, 0, tanh)
-    elif law_id == 2:
-        ltsmc_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, 0, tanh)
-    elif law_id == 3:
-        super_twisting_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, 0, tanh)
-    else:
-        adaptive_smc_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, 0, tanh)
-
-
 LANES = 64      # runs per block of the arm kernel (lanes of the block buffer)
 
 
 def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: int,
                      n_g: int, n_st: int, n_dg: int):
-    """The kernel around ``control`` (a ``register_jitable`` function with
-    :func:`_control`'s signature: the shipped laws, or one user law) for one arm shape.
+    """The kernel around ``control`` (a ``register_jitable`` function ``control(law_id, o,
+    g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh)`` calling one n-joint law on
+    lane ``l``: a shipped law or a user's, :func:`kernel_for`) for one arm shape.
 
     Runs go in blocks of :data:`LANES`.  Every per-run quantity of a block (parameters,
     gains, state, torques, the RK4 stages, the models' work arrays) is a row-slice of one
