@@ -114,6 +114,42 @@ def actuate(mode, C, A, lim, step, alpha, first, l):
         A[i, l] = r
 
 
+@register_jitable(error_model="numpy")
+def check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl):
+    """After sample ``k``: mark every live lane of ``0..nl-1`` dead whose first of ``n``
+    joints has a non-finite or out-of-bounds position or speed (``q[i, l]``, ``qd[i, l]``
+    beyond ``qmax`` / ``qdmax``), with ``(k + 1, joint)`` in ``fail[b0 + l]`` (both
+    kernels); return how many lanes died."""
+    dead = 0
+    for l in range(nl):
+        if alive[l]:
+            for i in range(n):
+                if not (abs(q[i, l]) <= qmax and abs(qd[i, l]) <= qdmax):
+                    fail[b0 + l, 0] = k + 1
+                    fail[b0 + l, 1] = i
+                    alive[l] = False
+                    dead += 1
+                    break
+    return dead
+
+
+@register_jitable(error_model="numpy")
+def record_lane(Q, QD, TAU, D, TAUC, DG, b, row, kd, q, qd, u, cmd, dg, noise, n, rec_cmd,
+                l):
+    """Row ``row`` of run ``b``'s record from lane ``l`` (both kernels): state ``q, qd``,
+    applied torque ``u``, the disturbance ``noise[b, kd]``, the command ``cmd`` (when
+    ``rec_cmd``) and the diagnostics ``dg``."""
+    for i in range(n):
+        Q[b, row, i] = q[i, l]
+        QD[b, row, i] = qd[i, l]
+        TAU[b, row, i] = u[i, l]
+        D[b, row, i] = noise[b, kd, i]
+        if rec_cmd:
+            TAUC[b, row, i] = cmd[i, l]
+    for j in range(DG.shape[2]):
+        DG[b, row, j] = dg[j, l]
+
+
 # ------------------------------------------------------------------ numpy reference path
 _accel = forward_dynamics
 
@@ -352,6 +388,7 @@ def _block_loop_py(law_id, o, tanh, G, ph, P, R, RD, RDD, noise, meas, ratio, dt
     PH = np.empty((ph.shape[0], W))
     Pb = np.empty((n_p, W))
     X = np.empty((6, W))
+    XQ, XQD = X[:3], X[3:]               # views of the positions and speeds
     QM = np.empty((3, W))
     QDM = np.empty((3, W))
     U = np.empty((3, W))
@@ -424,16 +461,8 @@ def _block_loop_py(law_id, o, tanh, G, ph, P, R, RD, RDD, noise, meas, ratio, dt
                 row = k // rec_every
                 for l in range(nl):
                     if alive[l]:
-                        b = b0 + l
-                        for i in range(3):
-                            Q[b, row, i] = X[i, l]
-                            QD[b, row, i] = X[3 + i, l]
-                            TAU[b, row, i] = TU[i, l]
-                            D[b, row, i] = noise[b, kd, i]
-                            if rec_cmd:
-                                TAUC[b, row, i] = Tb[i, l]
-                        for i in range(n_dg):
-                            DG[b, row, i] = DGb[i, l]
+                        record_lane(Q, QD, TAU, D, TAUC, DG, b0 + l, row, kd, XQ, XQD, TU, Tb,
+                                    DGb, noise, 3, rec_cmd, l)
             if keep_tau:
                 for i in range(3):
                     for l in range(nl):
@@ -444,18 +473,7 @@ def _block_loop_py(law_id, o, tanh, G, ph, P, R, RD, RDD, noise, meas, ratio, dt
                 break
             for _ in range(substeps):
                 _rk4_lanes(Pb, X, U, h, A, KW, Y, fric, FU, nl)
-            for l in range(nl):
-                if alive[l]:
-                    bad = -1
-                    for i in range(3):
-                        if not (abs(X[i, l]) <= qmax and abs(X[3 + i, l]) <= qdmax):
-                            bad = i
-                            break
-                    if bad >= 0:
-                        fail[b0 + l, 0] = k + 1
-                        fail[b0 + l, 1] = bad
-                        alive[l] = False
-                        n_alive -= 1
+            n_alive -= check_lanes(XQ, XQD, 3, qmax, qdmax, alive, fail, b0, k, nl)
             if n_alive == 0:
                 break
         for l in range(nl):

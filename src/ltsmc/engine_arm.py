@@ -242,34 +242,15 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                     row = k // rec_every
                     for l in lanes:
                         if alive[l]:
-                            b = b0 + l
-                            for i in range(n):
-                                Q[b, row, i] = q[i, l]
-                                QD[b, row, i] = qd[i, l]
-                                TAU[b, row, i] = ta[i, l]
-                                D[b, row, i] = noise[b, kd, i]
-                                if rec_cmd:
-                                    TAUC[b, row, i] = tau[i, l]
-                            for j in range(n_dg):
-                                DG[b, row, j] = dg[j, l]
+                            engine.record_lane(Q, QD, TAU, D, TAUC, DG, b0 + l, row, kd, q, qd,
+                                               ta, tau, dg, noise, n, rec_cmd, l)
                 if k == n_samples - 1:
                     break
                 for i in range(n):
                     for l in lanes:
                         u[i, l] = ta[i, l] + noise[b0 + l, kd, i]
                 _rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr)
-                for l in lanes:
-                    if alive[l]:
-                        bad = -1
-                        for i in range(n):
-                            if not (abs(q[i, l]) <= qmax and abs(qd[i, l]) <= qdmax):
-                                bad = i
-                                break
-                        if bad >= 0:
-                            fail[b0 + l, 0] = k + 1
-                            fail[b0 + l, 1] = bad
-                            alive[l] = False
-                            n_alive -= 1
+                n_alive -= engine.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
                 if n_alive == 0:
                     break
 
