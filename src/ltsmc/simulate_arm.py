@@ -143,7 +143,9 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         if engine_name == "fast":
             engine_arm.run_fast(type(controller).law_n, (nom_mdh, opts, Gc, ph) + common,
                                 threads=threads, name=f"{type(controller).__qualname__}.law_n",
-                                tanh=bool(controller.needs_tanh()))
+                                # a user law may reach tanh without declaring it
+                                tanh=bool(controller.needs_tanh())
+                                or not engine_arm.is_shipped(controller))
         else:
             nm = engine_arm.nominal(nom_mdh, n, ph, b)
             engine_arm.run_reference(type(controller).law_n, opts, Gc, nm, *common)
