@@ -293,12 +293,13 @@ def _law_source_key(law_n) -> bytes | None:
     return data + f"{fn.__module__}.{fn.__qualname__}".encode()
 
 
-def kernel_for(law_n, shape: tuple) -> "numba.core.registry.CPUDispatcher":
+def kernel_for(law_n, shape: tuple) -> tuple:
     """The block kernel (:func:`_make_block_loop`) around the n-joint law ``law_n`` for
     the arm ``shape = (n, mdh, nom_mdh, n_pa, n_ph, n_g, n_st, n_dg)``, once per process,
     cached on disk in a folder of its own keyed by the kernel sources, the law's source
     and the shape (numba keys a cache entry by the loop's source only, so two kernels
-    must never share a folder).  Shipped laws and user laws are compiled the same way."""
+    must never share a folder).  Shipped laws and user laws are compiled the same way.
+    Returns ``(dispatcher, cache folder name or None)``."""
     key = (law_n, shape)
     if key in _kernels:
         return _kernels[key]
