@@ -41,6 +41,8 @@ from .controllers.computed_torque import computed_torque_law
 from .controllers.ltsmc import ltsmc_law
 from .controllers.smc import smc_law
 from .controllers.super_twisting import super_twisting_law
+from .metrics_loop import (N_FACC, N_IACC, MetricArgs, accumulate, reset_lanes,
+                           store_lanes)
 from .models._puma560_formulas import forward_dynamics
 
 LAW_IDS = {"computed-torque": 0, "smc": 1, "ltsmc": 2, "super-twisting": 3, "adaptive-smc": 4}
@@ -83,13 +85,6 @@ def fast_law_id(controller) -> int:
 N_OPTIONS = 5          # options tuples are padded to this length (one kernel signature)
 LANES = 64             # runs per block (measured: 16 ns per lane-evaluation from 32 up)
 
-# metric accumulators, per run and joint (see ltsmc.metrics.metrics_from_accumulators)
-(A_ZLO_PREV, A_ZLO_AT, A_ZHI_PREV, A_ZHI_AT, A_YOS, A_SUM_ABS_E_LAST, A_SUM_E2_LAST,
- A_SUM_E2_POST, A_FINAL_E, A_SUM_U2, A_SUM_DU, A_U_PREV, A_S0, A_ETA0, A_SG_NZ, A_SG_PREV,
- A_Z_PREV, A_SUM_ABS_E, A_SUM_M_ABS_E, A_PEAK_U) = range(20)
-N_FACC = 20
-I_LO, I_HI, I_REACHED90, I_LAST_OUT, I_SWITCHES, I_REACH, I_SAT = range(7)
-N_IACC = 7
 
 
 @register_jitable(error_model="numpy")
@@ -288,78 +283,6 @@ def _rk4_lanes(P, X, U, h, A, KW, Y, fr, FU, nl):
                                               + 2.0 * A[2, i, l] + A[3, i, l])
 
 
-@register_jitable(error_model="numpy")
-def _metrics_lanes(k, X, R, TAU, DG, FA, IA, mk, my0, mdy, k_last, n, s_off, eta_off, phi,
-                   use_phi, C, lim, sat_on, nl):
-    """Update the metric accumulators of every lane with sample k (see metrics.py);
-    ``phi (3, lanes)`` each lane's boundary layer."""
-    for j in range(3):
-        k0 = mk[j]
-        if k < k0:
-            continue
-        m = k - k0
-        y0 = my0[j]
-        dy = mdy[j]
-        sgn = np.sign(dy)
-        rj = R[k, j]
-        for l in range(nl):
-            q = X[j, l]
-            e = rj - q
-            u = TAU[j, l]
-            # rise crossings, 90 % reached, overshoot and settling (python-control's rules)
-            if dy != 0.0:
-                z = (q - y0) / dy
-                ilo = IA[I_LO, j, l]
-                hit = (ilo < 0) and (z >= 0.1)
-                IA[I_LO, j, l] = m if hit else ilo
-                FA[A_ZLO_PREV, j, l] = FA[A_Z_PREV, j, l] if hit else FA[A_ZLO_PREV, j, l]
-                FA[A_ZLO_AT, j, l] = z if hit else FA[A_ZLO_AT, j, l]
-                ihi = IA[I_HI, j, l]
-                hit = (ihi < 0) and (z >= 0.9)
-                IA[I_HI, j, l] = m if hit else ihi
-                FA[A_ZHI_PREV, j, l] = FA[A_Z_PREV, j, l] if hit else FA[A_ZHI_PREV, j, l]
-                FA[A_ZHI_AT, j, l] = z if hit else FA[A_ZHI_AT, j, l]
-                FA[A_Z_PREV, j, l] = z
-                yy = q - y0
-                IA[I_REACHED90, j, l] = IA[I_REACHED90, j, l] | (sgn * yy >= 0.9 * abs(dy))
-                FA[A_YOS, j, l] = max(FA[A_YOS, j, l], sgn * yy)
-                out = abs(yy / dy - 1.0) >= 0.02
-                IA[I_LAST_OUT, j, l] = m if out else IA[I_LAST_OUT, j, l]
-            FA[A_SUM_E2_POST, j, l] += e * e
-            FA[A_SUM_ABS_E, j, l] += abs(e)
-            FA[A_SUM_M_ABS_E, j, l] += m * abs(e)
-            FA[A_PEAK_U, j, l] = max(FA[A_PEAK_U, j, l], abs(u))
-            IA[I_SAT, j, l] += sat_on and (abs(C[j, l]) >= lim[j])
-            FA[A_SUM_U2, j, l] += u * u
-            du = abs(u - FA[A_U_PREV, j, l])
-            FA[A_SUM_DU, j, l] += du if m > 0 else 0.0
-            FA[A_U_PREV, j, l] = u
-            if k >= k_last:
-                FA[A_SUM_ABS_E_LAST, j, l] += abs(e)
-                FA[A_SUM_E2_LAST, j, l] += e * e
-            if k == n - 1:
-                FA[A_FINAL_E, j, l] = abs(e)
-        if s_off >= 0:
-            for l in range(nl):
-                s = DG[s_off + j, l]
-                sg = np.sign(s)
-                if m == 0:
-                    FA[A_S0, j, l] = s
-                    if eta_off >= 0:
-                        FA[A_ETA0, j, l] = DG[eta_off + j, l]
-                last_nz = FA[A_SG_NZ, j, l]
-                IA[I_SWITCHES, j, l] += (sg != 0.0) and (last_nz != 0.0) and (sg != last_nz)
-                FA[A_SG_NZ, j, l] = sg if sg != 0.0 else last_nz
-                reach = IA[I_REACH, j, l]
-                if use_phi:
-                    hit = (reach < 0) and (abs(s) <= phi[j, l])
-                else:
-                    sp = FA[A_SG_PREV, j, l]
-                    hit = (reach < 0) and (m > 0) and ((sg != sp) or (sg == 0.0))
-                IA[I_REACH, j, l] = m if hit else reach
-                FA[A_SG_PREV, j, l] = sg
-
-
 def _block_loop_py(law_id, o, tanh, G, ph, P, R, RD, RDD, noise, meas, ratio, dt, substeps,
                    rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
                    act_mode, act_lim, act_step, act_alpha, TAUC, fric,
@@ -428,15 +351,7 @@ def _block_loop_py(law_id, o, tanh, G, ph, P, R, RD, RDD, noise, meas, ratio, dt
             for j in range(n_st):
                 ST[j, l] = st0[b, j]
             alive[l] = True
-        FA[:] = 0.0
-        IA[:] = 0
-        for j in range(3):
-            for l in range(nl):
-                FA[A_YOS, j, l] = -np.inf
-                IA[I_LO, j, l] = -1
-                IA[I_HI, j, l] = -1
-                IA[I_LAST_OUT, j, l] = -1
-                IA[I_REACH, j, l] = -1
+        reset_lanes(FA, IA, 3, nl)
         n_alive = nl
         for k in range(n_samples):
             km = k if n_meas > 1 else 0
@@ -467,8 +382,8 @@ def _block_loop_py(law_id, o, tanh, G, ph, P, R, RD, RDD, noise, meas, ratio, dt
                 for i in range(3):
                     for l in range(nl):
                         TAUF[k, i, b0 + l - tauf_lo] = TU[i, l]
-            _metrics_lanes(k, X, R, TU, DGb, FA, IA, mk, my0, mdy, k_last, n_samples, s_off,
-                           eta_off, PHIb, use_phi, Tb, act_lim, sat_on, nl)
+            accumulate(k, X, R, TU, DGb, FA, IA, mk, my0, mdy, k_last, n_samples, s_off,
+                       eta_off, PHIb, use_phi, Tb, act_lim, sat_on, 3, nl)
             if k == n_samples - 1:
                 break
             for _ in range(substeps):
@@ -476,12 +391,7 @@ def _block_loop_py(law_id, o, tanh, G, ph, P, R, RD, RDD, noise, meas, ratio, dt
             n_alive -= check_lanes(XQ, XQD, 3, qmax, qdmax, alive, fail, b0, k, nl)
             if n_alive == 0:
                 break
-        for l in range(nl):
-            for j in range(3):
-                for a in range(N_FACC):
-                    FACC[b0 + l, a, j] = FA[a, j, l]
-                for a in range(N_IACC):
-                    IACC[b0 + l, a, j] = IA[a, j, l]
+        store_lanes(FACC, IACC, FA, IA, b0, 3, nl)
 
 
 # LLVM settings for compiling the kernel: inline the formulas into the lane loops (numba's
@@ -503,7 +413,7 @@ def _kernel_digest() -> str:
     root = Path(__file__).resolve().parent
     # (arms/_rbd.py is not here: only the laws' n-joint functions call it, and they are
     # compiled into engine_arm's kernels, not this one)
-    files = [root / "engine.py", root / "_trig.py", root / "models" / "_puma560_formulas.py",
+    files = [root / "engine.py", root / "metrics_loop.py", root / "_trig.py", root / "models" / "_puma560_formulas.py",
              *sorted((root / "controllers").glob("*.py"))]
     h = hashlib.sha1(numba.__version__.encode())
     h.update(" ".join(_LLVM_OPTIONS).encode())
@@ -577,21 +487,6 @@ class LoopArgs(NamedTuple):
     act_alpha: np.ndarray  # (3,) lag factor 1 - exp(-dt / T)
     TAUC: np.ndarray       # (B, n_rec or 0, 3) recorded command (empty without actuator)
     fric: np.ndarray       # (8,) plant friction (ltsmc.friction: on, B, Tc, v_c)
-
-
-class MetricArgs(NamedTuple):
-    """What the in-loop metrics need (step indices, levels, windows) and where they go."""
-
-    mk: np.ndarray         # (3,) int: first sample of each joint's post-step window
-    my0: np.ndarray        # (3,) initial reference value
-    mdy: np.ndarray        # (3,) step size (0: no step)
-    k_last: int            # first sample of the last-second window
-    s_off: int             # offset of S in the diagnostics (-1: none)
-    eta_off: int           # offset of eta (-1: none)
-    phi: np.ndarray        # (1 or B, 3) boundary layer for the reaching time, per run
-    use_phi: bool
-    FACC: np.ndarray       # (B, N_FACC, 3) float accumulators (output)
-    IACC: np.ndarray       # (B, N_IACC, 3) int accumulators (output)
 
 
 def run_fast(law_id: int, tanh: bool, args: LoopArgs, margs: MetricArgs,

@@ -362,33 +362,6 @@ def metrics_from_samples(traj: Trajectory, batched_spectra: bool = False) -> Ste
     return StepMetrics(**out)
 
 
-# ------------------------------------------------------------ in-loop (fast engine) path
-def metric_args(controller, t_all: Array, R: Array, n_runs: int, G: Array | None = None):
-    """Step indices, levels and windows the compiled loop needs, and its output buffers
-    (``G``: each run's gains, for each run's own boundary layer)."""
-    from .engine import N_FACC, N_IACC, MetricArgs
-
-    mk = np.zeros(3, dtype=np.int64)
-    my0 = np.zeros(3)
-    mdy = np.zeros(3)
-    last = np.flatnonzero(t_all >= t_all[-1] - LAST_WINDOW_S - 1e-9 * (t_all[1] - t_all[0])
-                          if t_all.size > 1 else np.ones(1, bool))
-    for j in range(3):
-        mk[j], my0[j], mdy[j] = step_levels(R[:, j], last)
-    layout = controller.diagnostic_layout()
-    names = [n for n, _ in layout]
-    offsets, k = {}, 0
-    for name, width in layout:
-        offsets[name] = k
-        k += width
-    phi = boundary_layer_rows(controller, G)
-    return MetricArgs(mk, my0, mdy, int(last[0]), offsets.get("S", -1) if "S" in names else -1,
-                      offsets.get("eta", -1) if "eta" in names else -1,
-                      phi if phi is not None else np.zeros((1, 3)),
-                      phi is not None, np.zeros((n_runs, N_FACC, 3)),
-                      np.zeros((n_runs, N_IACC, 3), dtype=np.int64))
-
-
 def hf_power_rows(u: Array, t_all: Array, mk: NDArray[np.int64],
                   cutoff: float = HF_CUTOFF_HZ) -> Array:
     """:func:`high_frequency_power` of every run at once: ``u (B, n, joints)`` full-rate
@@ -418,72 +391,6 @@ def hf_power_rows(u: Array, t_all: Array, mk: NDArray[np.int64],
             sel = np.ascontiguousarray(pxx[:, high])
             out[:, j] = np.array([row.sum() for row in sel]) * (f[1] - f[0])
     return out
-
-
-def _crossing_time(tw: Array, idx: NDArray[np.int64], z_prev: Array, z_at: Array,
-                   level: float) -> Array:
-    """:func:`_first_crossing` from the accumulated index and the values around it."""
-    out = np.full(idx.shape, np.nan)
-    ok = idx >= 0
-    k = np.where(ok, idx, 0)
-    exact = ok & ((k == 0) | (z_at == level))
-    out[exact] = tw[k[exact]]
-    interp = ok & ~exact
-    ki = k[interp]
-    out[interp] = tw[ki - 1] + (level - z_prev[interp]) * (tw[ki] - tw[ki - 1]) / (
-        z_at[interp] - z_prev[interp])
-    return out
-
-
-def metrics_from_accumulators(margs, hf: Array, t_all: Array,
-                              fail: NDArray[np.int64]) -> StepMetrics:
-    """StepMetrics from the compiled loop's accumulators (same definitions and the same
-    floating-point formulas as :func:`metrics_from_samples`, up to summation order)."""
-    from . import engine as E
-
-    FA, IA = margs.FACC, margs.IACC
-    n_runs = FA.shape[0]
-    n = t_all.size
-    out = {name: np.full((n_runs, 3), np.nan) for name in METRIC_FIELDS}
-    n_last = n - margs.k_last
-    for j in range(3):
-        k0 = int(margs.mk[j])
-        tw = t_all[k0:] - t_all[k0]
-        n_post = n - k0
-        span = tw[-1] - tw[0]
-        dy = float(margs.mdy[j])
-        fa, ia = FA[:, :, j], IA[:, :, j]
-        if dy != 0.0:
-            t_lo = _crossing_time(tw, ia[:, E.I_LO], fa[:, E.A_ZLO_PREV], fa[:, E.A_ZLO_AT], 0.1)
-            t_hi = _crossing_time(tw, ia[:, E.I_HI], fa[:, E.A_ZHI_PREV], fa[:, E.A_ZHI_AT], 0.9)
-            out["rise_time"][:, j] = t_hi - t_lo
-            reached = ia[:, E.I_REACHED90] > 0
-            dy_os = np.abs(fa[:, E.A_YOS]) - abs(dy)
-            os_ = np.where(dy_os > 0, np.abs(100.0 * dy_os / dy), 0.0)
-            out["overshoot_pct"][:, j] = np.where(reached, os_, 0.0)
-            settled = ia[:, E.I_LAST_OUT] + 1
-            st = np.where(settled < tw.size, tw[np.minimum(settled, tw.size - 1)], np.nan)
-            out["settling_time"][:, j] = np.where(reached, st, np.nan)
-        out["steady_state_error"][:, j] = fa[:, E.A_SUM_ABS_E_LAST] / n_last
-        out["final_error"][:, j] = fa[:, E.A_FINAL_E]
-        out["rms_full"][:, j] = np.sqrt(fa[:, E.A_SUM_E2_POST] / n_post)
-        out["rms_ss"][:, j] = np.sqrt(fa[:, E.A_SUM_E2_LAST] / n_last)
-        out["tv_per_s"][:, j] = fa[:, E.A_SUM_DU] / span if span > 0 else np.nan
-        out["hf_power"][:, j] = hf[:, j]
-        out["effort_rms"][:, j] = np.sqrt(fa[:, E.A_SUM_U2] / n_post)
-        dt = t_all[1] - t_all[0] if n > 1 else 0.0
-        out["iae"][:, j] = dt * fa[:, E.A_SUM_ABS_E]
-        out["itae"][:, j] = dt * dt * fa[:, E.A_SUM_M_ABS_E]
-        out["peak_torque"][:, j] = fa[:, E.A_PEAK_U]
-        out["saturation_fraction"][:, j] = ia[:, E.I_SAT] / n_post
-        if margs.s_off >= 0:
-            out["switch_rate"][:, j] = ia[:, E.I_SWITCHES] / span if span > 0 else np.nan
-            r = ia[:, E.I_REACH]
-            out["reaching_time"][:, j] = np.where(r >= 0, tw[np.maximum(r, 0)], np.nan)
-            if margs.eta_off >= 0:
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    out["reaching_bound"][:, j] = np.abs(fa[:, E.A_S0]) / fa[:, E.A_ETA0]
-    return with_failures(StepMetrics(**out), fail, t_all[1] - t_all[0] if n > 1 else 0.0)
 
 
 def with_failures(m: StepMetrics, fail: NDArray[np.int64], control_dt: float) -> StepMetrics:

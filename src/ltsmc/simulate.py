@@ -307,6 +307,7 @@ def _execute(controller, prep: _Prepared, engine_name: str, threads: int | None,
     engine; computed from a full-rate record by the reference engine, whose record is
     thinned afterwards."""
     from . import metrics as M
+    from . import metrics_loop as ML
 
     a = prep.args
     n_runs = prep.runs.size
@@ -314,7 +315,7 @@ def _execute(controller, prep: _Prepared, engine_name: str, threads: int | None,
               a.DG.shape[2])
     if engine_name == "fast":
         law_id = engine.fast_law_id(controller)
-        margs = M.metric_args(controller, prep.t_all, a.R, n_runs, a.G)
+        margs = ML.metric_args(controller, prep.t_all, a.R, n_runs, a.G)
         if threads is None:
             threads = min(os.cpu_count() or 1, max(1, n_runs // 8))
         keep_tau = want_metrics and prep.record_every != 1
@@ -338,7 +339,7 @@ def _execute(controller, prep: _Prepared, engine_name: str, threads: int | None,
         if want_metrics:
             if not keep_tau:
                 hf = M.hf_power_rows(a.TAU, prep.t_all, margs.mk)
-            m = M.metrics_from_accumulators(margs, hf, prep.t_all, a.fail)
+            m = ML.metrics_from_accumulators(margs, hf, prep.t_all, a.fail)
         return "fast", m
     # reference engine: record every sample, compute metrics from them, thin afterwards
     full = a
