@@ -9,6 +9,8 @@ from ltsmc.controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, SuperTwis
 from ltsmc.disturbances import BandLimitedWhiteNoise
 from ltsmc.references import Step
 
+from test_inloop_metrics import assert_metrics_equal
+
 LAWS = [SMC, LTSMC, ComputedTorque, SuperTwisting, AdaptiveSMC]
 NOISE = BandLimitedWhiteNoise(rms=0.5)
 
@@ -31,6 +33,10 @@ def test_fast_engine_equals_reference_on_planar_2(cls, planar):
     np.testing.assert_array_equal(a.tau, b.tau)
     for k in a.diagnostics:
         np.testing.assert_array_equal(a.diagnostics[k], b.diagnostics[k])
+    # the fast engine's metrics are accumulated in its loop, the reference's are computed
+    # from its full-rate record (the oracle): equal up to summation order
+    assert_metrics_equal(b.metrics, a.metrics)
+    assert np.isfinite(b.metrics.rise_time).all() or np.isfinite(b.metrics.itae).all()
     assert a.q.shape == (2, 801, 2)
     assert np.all(np.abs(b.q[:, -1] - [1.0, 0.5]) < 0.6 * np.array([1.0, 0.5]))  # on its way
 

@@ -16,7 +16,7 @@ from ltsmc.disturbances import BandLimitedWhiteNoise
 from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path, shipped_scenarios
 from ltsmc.metrics import METRIC_FIELDS, metrics_from_samples
 from ltsmc.models import Puma560, Puma560Constants
-from ltsmc.references import Quintic, Sine
+from ltsmc.references import Quintic, Sine, Step
 from ltsmc.simulate import SimulationError, simulate_metrics
 from ltsmc.uncertainty import Tolerance
 
@@ -104,3 +104,45 @@ def test_a_diverged_run_keeps_the_rest_of_its_batch():
     with pytest.raises(SimulationError, match=r"run 1 diverged at t = 1\.\d+ s: joint") as err:
         simulate_metrics(ctrl, **kw)
     assert err.value.failed_runs == [1]
+
+
+def test_an_arm_records_only_what_is_asked_and_its_metrics_use_every_sample():
+    """On a generic arm (planar-2) as on the PUMA: the metrics are the same whether every
+    sample, every tenth or none is recorded, on one thread or two, and equal the
+    reference engine's from its full-rate record; a metrics-only run of 256 x 10 s holds
+    no full-rate record (q, qd, tau, d: 4 x 256 x 10001 x 2 doubles, 164 MB), only its
+    inputs (the held disturbance) and a chunk of torque for the spectra."""
+    import tracemalloc
+
+    from ltsmc import arms
+    arm = arms.load("planar-2")
+    ref = Step(final=(1.0, 0.5), time=0.2, joints=2)
+    kw = dict(reference=ref, disturbance=NOISE, duration=2.0, batch=70, seed=2)
+    full = simulate(SMC(model=arm), **kw)
+    thin = simulate(SMC(model=arm), record_every=10, **kw)
+    only = simulate_metrics(SMC(model=arm), threads=2, **kw)
+    one = simulate_metrics(SMC(model=arm), threads=1, **kw)
+    oracle = simulate(SMC(model=arm), engine_name="reference", **kw)
+    assert thin.q.shape == (70, 201, 2) and thin.info["engine"] == "fast"
+    np.testing.assert_array_equal(thin.q, full.q[:, ::10])
+    np.testing.assert_array_equal(thin.tau, full.tau[:, ::10])
+    for name in METRIC_FIELDS:
+        np.testing.assert_array_equal(getattr(thin.metrics, name), getattr(full.metrics, name))
+        np.testing.assert_array_equal(getattr(only, name), getattr(one, name))
+    assert_metrics_equal(only, full.metrics, rtol=1e-12)
+    assert_metrics_equal(full.metrics, oracle.metrics)
+    assert_metrics_equal(full.metrics, metrics_from_samples(full))
+    long = {**kw, "duration": 10.0, "batch": 256}
+
+    def peak(fn, *args, **kwargs) -> int:
+        tracemalloc.start()
+        try:
+            fn(*args, **kwargs)
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    recorded = peak(simulate, SMC(model=arm), **long)
+    metrics_only = peak(simulate_metrics, SMC(model=arm), **long)
+    assert recorded > 164e6
+    assert metrics_only < 0.4 * recorded, (metrics_only, recorded)

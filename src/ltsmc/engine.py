@@ -514,6 +514,12 @@ def run_fast(law_id: int, tanh: bool, args: LoopArgs, margs: MetricArgs,
     if not chunks:
         return
     _ensure_compiled((law_id, args.o, tanh, *args[1:], *margs, empty, 0, 0, 0))
+    run_chunks(one, chunks, threads)
+
+
+def run_chunks(one, chunks: list[tuple[int, int]], threads: int) -> None:
+    """``one(lo, hi)`` for every chunk of runs, on up to ``threads`` threads (the kernels
+    release the GIL); the first error raised in a chunk is raised here."""
     threads = max(1, min(int(threads), len(chunks)))
     if threads == 1:
         for lo, hi in chunks:
@@ -524,6 +530,17 @@ def run_fast(law_id: int, tanh: bool, args: LoopArgs, margs: MetricArgs,
     with ThreadPoolExecutor(threads) as pool:
         for f in [pool.submit(one, lo, hi) for lo, hi in chunks]:
             f.result()
+
+
+def chunks_for(n_runs: int, threads: int, keep_tau: bool, size: int) -> list[tuple[int, int]]:
+    """Run ranges for :func:`run_chunks`: chunks of ``size`` runs when each keeps a
+    full-rate torque buffer (``keep_tau``), else one range of whole blocks of
+    :data:`LANES` per thread."""
+    if keep_tau:
+        return [(lo, min(n_runs, lo + size)) for lo in range(0, n_runs, size)]
+    n_blocks = -(-n_runs // LANES)
+    per = -(-n_blocks // max(1, int(threads))) * LANES
+    return [(lo, min(n_runs, lo + per)) for lo in range(0, n_runs, per)]
 
 
 def run_reference(law, o, G, ph, P, R, RD, RDD, noise, meas, ratio, dt, substeps, rec_every,

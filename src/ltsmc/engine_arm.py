@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 from contextlib import nullcontext
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numba
@@ -26,6 +25,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from . import engine
+from . import metrics_loop as ML
 from ._kernelcache import kernel_cache
 from .arms import _rbd as R
 from .controllers.adaptive_smc import adaptive_smc_law_n
@@ -161,12 +161,21 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
 
     def block_loop(law_id, o, G, ph, P, mdh_, n_, R_, RD, RDD, noise, meas, ratio, dt,
                    substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
-                   act_mode, act_lim, act_step, act_alpha, TAUC, fr, tanh, lo, hi):
-        """Runs ``lo..hi-1`` in blocks of LANES."""
+                   act_mode, act_lim, act_step, act_alpha, TAUC, fr, mk, my0, mdy, k_last,
+                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, tanh, lo, hi):
+        """Runs ``lo..hi-1`` in blocks of LANES: simulate, record every ``rec_every``
+        samples (0: nothing), accumulate the metrics (``metrics_loop``) into ``FACC,
+        IACC``, and, when ``TAUF`` is not empty, keep the full-rate applied torque of runs
+        ``tauf_lo..`` in ``TAUF (n_samples, n, runs)``."""
         n_samples = R_.shape[0]
         h = dt / substeps
         n_meas = meas.shape[1]
         rec_cmd = TAUC.shape[1] > 0
+        sat_on = (act_mode & 1) != 0
+        keep_tau = TAUF.shape[0] > 0
+        FA = np.zeros((ML.N_FACC, n, LW))
+        IA = np.zeros((ML.N_IACC, n, LW), dtype=np.int64)
+        PHIb = np.zeros((n, LW))
         WS = np.zeros((rows, LW))
         pa = WS[o_pa:o_pa + n_pa]
         pn = WS[o_ph:o_ph + n_ph]
@@ -210,7 +219,10 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                     qd[i, l] = qd0[b, i]
                 for j in range(n_st):
                     st[j, l] = st0[b, j]
+                for i in range(n):
+                    PHIb[i, l] = phi[b if phi.shape[0] > 1 else 0, i]
                 alive[l] = True
+            ML.reset_lanes(FA, IA, n, nl)
             n_alive = nl
             for k in range(n_samples):
                 km = k if n_meas > 1 else 0
@@ -244,6 +256,12 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                         if alive[l]:
                             engine.record_lane(Q, QD, TAU, D, TAUC, DG, b0 + l, row, kd, q, qd,
                                                ta, tau, dg, noise, n, rec_cmd, l)
+                if keep_tau:
+                    for i in range(n):
+                        for l in lanes:
+                            TAUF[k, i, b0 + l - tauf_lo] = ta[i, l]
+                ML.accumulate(k, q, R_, ta, dg, FA, IA, mk, my0, mdy, k_last, n_samples,
+                              s_off, eta_off, PHIb, use_phi, tau, act_lim, sat_on, n, nl)
                 if k == n_samples - 1:
                     break
                 for i in range(n):
@@ -253,6 +271,7 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                 n_alive -= engine.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
                 if n_alive == 0:
                     break
+            ML.store_lanes(FACC, IACC, FA, IA, b0, n, nl)
 
     return block_loop
 
@@ -261,7 +280,8 @@ def _digest() -> str:
     root = Path(__file__).resolve().parent
     h = hashlib.sha1(numba.__version__.encode())
     h.update(" ".join(_LLVM_OPTIONS).encode())
-    for f in (root / "engine_arm.py", root / "engine.py", root / "_trig.py",
+    for f in (root / "engine_arm.py", root / "engine.py", root / "metrics_loop.py",
+              root / "_trig.py",
               root / "arms" / "_rbd.py",
               root / "models" / "_puma560_formulas.py",
               *sorted((root / "controllers").glob("*.py"))):
@@ -339,22 +359,30 @@ def _compile(kernel, folder, sig) -> None:
             llvm.set_option("ltsmc", opt)
 
 
-def run_fast(law_n, args: tuple, threads: int = 1, name: str = "", tanh: bool = True
-             ) -> None:
+def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, int]],
+             keep_tau: bool = False, threads: int = 1, name: str = "", tanh: bool = True,
+             on_done=None) -> None:
     """Compiled execution of the n-joint law ``law_n``: ``args`` as :func:`run_reference`
     after ``law`` (with ``ph`` the nominal arm parameters instead of ``nm``, and the
-    nominal convention ``nom_mdh`` first); runs split over ``threads`` in whole blocks.
-    ``tanh``: whether the law's options may reach ``tanh`` (a libm call, which keeps the
-    law's lane loop scalar); ``name`` names the law in errors."""
+    nominal convention ``nom_mdh`` first), the metrics accumulated into ``margs``.
+
+    ``chunks`` are ``(lo, hi)`` run ranges covering the batch, simulated on ``threads``
+    threads (``engine.run_chunks``); with ``keep_tau`` each chunk keeps its full-rate
+    applied torque in a buffer ``(n_samples, n, hi - lo)`` that lives while
+    ``on_done(lo, hi, buffer)`` runs (the spectra).  ``tanh``: whether the law's options
+    may reach ``tanh`` (a libm call, which keeps the law's lane loop scalar); ``name``
+    names the law in errors.  Runs are independent and every lane computes the same IEEE
+    operations, so nothing depends on chunks or threads."""
     nom_mdh, o, G, ph, P, mdh, n = args[:7]
     rest = args[7:]
-    n_runs = rest[9].shape[0]
+    n_samples = rest[0].shape[0]
     st0, DG = rest[11], rest[18]
     shape = (int(n), int(mdh), int(nom_mdh), int(P.shape[1]), int(ph.size), int(G.shape[1]),
              int(st0.shape[1]), int(DG.shape[2]))
     kernel, folder = kernel_for(law_n, shape)
-    call = (0, o, G, ph, P, mdh, n, *rest, bool(tanh))
-    sig = tuple(numba.typeof(a) for a in (*call, 0, 0))
+    call = (0, o, G, ph, P, mdh, n, *rest, *margs)
+    empty = np.empty((0, 0, 0))
+    sig = tuple(numba.typeof(a) for a in (*call, empty, 0, bool(tanh), 0, 0))
     try:
         _compile(kernel, folder, sig)
     except numba.core.errors.NumbaError as err:
@@ -362,11 +390,12 @@ def run_fast(law_n, args: tuple, threads: int = 1, name: str = "", tanh: bool = 
         raise engine.NotCompiledError(
             f"{name or 'the law'} could not be compiled by numba ({first}); engine "
             '"reference" (--engine reference) runs any Python law') from None
-    blocks = -(-n_runs // LANES)
-    threads = max(1, min(int(threads), blocks))
-    bounds = [min(n_runs, LANES * (blocks * i // threads)) for i in range(threads + 1)]
-    if threads == 1:
-        kernel(*call, 0, n_runs)
-        return
-    with ThreadPoolExecutor(threads) as ex:
-        list(ex.map(lambda i: kernel(*call, bounds[i], bounds[i + 1]), range(threads)))
+
+    def one(lo: int, hi: int) -> None:
+        tauf = np.empty((n_samples, int(n), hi - lo)) if keep_tau else empty
+        kernel(*call, tauf, lo, bool(tanh), lo, hi)
+        if on_done is not None:
+            on_done(lo, hi, tauf)
+
+    if chunks:
+        engine.run_chunks(one, chunks, threads)

@@ -89,6 +89,13 @@ def accumulate(k, X, R, TAU, DG, FA, IA, mk, my0, mdy, k_last, n, s_off, eta_off
     for j in range(nj):
         k0 = mk[j]
         if k < k0:
+            # the last-second window is every sample in it (spec §5), before the step too
+            # (a run shorter than its step time plus 1 s)
+            if k >= k_last:
+                for l in range(nl):
+                    e = R[k, j] - X[j, l]
+                    FA[A_SUM_ABS_E_LAST, j, l] += abs(e)
+                    FA[A_SUM_E2_LAST, j, l] += e * e
             continue
         m = k - k0
         y0 = my0[j]

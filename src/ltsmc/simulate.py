@@ -320,14 +320,7 @@ def _execute(controller, prep: _Prepared, engine_name: str, threads: int | None,
             threads = min(os.cpu_count() or 1, max(1, n_runs // 8))
         keep_tau = want_metrics and prep.record_every != 1
         hf = np.full((n_runs, 3), np.nan)
-        if keep_tau:   # chunks of runs, each with a short-lived full-rate torque buffer
-            step = M.TAU_CHUNK
-            chunks = [(lo, min(n_runs, lo + step)) for lo in range(0, n_runs, step)]
-        else:          # one contiguous range of whole blocks per thread
-            n_blocks = -(-n_runs // engine.LANES)
-            per = -(-n_blocks // max(1, int(threads)))
-            chunks = [(lo, min(n_runs, lo + per * engine.LANES))
-                      for lo in range(0, n_runs, per * engine.LANES)]
+        chunks = engine.chunks_for(n_runs, threads, keep_tau, M.TAU_CHUNK)
 
         def on_done(lo, hi, tauf):
             if keep_tau:

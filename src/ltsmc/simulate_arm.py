@@ -2,8 +2,10 @@
 
 Called by :func:`ltsmc.simulate.simulate` when the controller's nominal model (or the
 plant) is an :class:`ltsmc.arms.Arm`.  The same seeding, time grid, held disturbance and
-divergence handling as on the paper's PUMA; metrics come from the full-rate record
-(:func:`ltsmc.metrics.metrics_from_samples`), as in the reference engine.
+divergence handling as on the paper's PUMA.  The fast engine accumulates the metrics in
+its loop (:mod:`ltsmc.metrics_loop`) and records only what is asked for; the reference
+engine records every sample and computes the metrics from them
+(:func:`ltsmc.metrics.metrics_from_samples`, the oracle).
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     Without ``trajectory_wanted``: ``(None, (metrics, fail))``, the runs simulated in
     chunks of :data:`METRICS_CHUNK` so that memory stays bounded."""
     from . import metrics as M
+    from . import metrics_loop as ML
     from .simulate import (_actuator_info, _friction_vector, checked_actuator, probe_law,
                            sampled_inputs)
 
@@ -127,41 +130,85 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     meta.update(_actuator_info(act_mode, float(control_dt), act_lim, act_step, act_alpha))
     meta.update(info or {})
 
-    def chunk(lo: int, hi: int) -> tuple[Trajectory, np.ndarray]:
-        """Runs lo..hi-1 at full rate (metrics need every sample)."""
-        b = hi - lo
-        Q, QD, TAU, D = (np.full((b, n_t, n), np.nan) for _ in range(4))
-        DG = np.full((b, n_t, controller.diagnostics_size()), np.nan)
-        fail = np.full((b, 2), -1, dtype=np.int64)
-        TAUC = np.full((b, n_t if act_mode else 0, n), np.nan)
-        Gc = G if G.shape[0] == 1 else np.ascontiguousarray(G[lo:hi])
-        Pc = P if P.shape[0] == 1 else np.ascontiguousarray(P[lo:hi])
-        common = (Pc, mdh, n, R, RD, RDD, noise[lo:hi], meas[lo:hi], ratio, float(control_dt),
-                  substeps, 1, q0[lo:hi], qd0[lo:hi], st0[lo:hi], float(q_max),
-                  float(qd_max), Q, QD, TAU, D, DG, fail, int(act_mode), act_lim, act_step,
-                  act_alpha, TAUC, fr)
-        if engine_name == "fast":
-            engine_arm.run_fast(type(controller).law_n, (nom_mdh, opts, Gc, ph) + common,
-                                threads=threads, name=f"{type(controller).__qualname__}.law_n",
-                                # a user law may reach tanh without declaring it
-                                tanh=bool(controller.needs_tanh())
-                                or not engine_arm.is_shipped(controller))
-        else:
-            nm = engine_arm.nominal(nom_mdh, n, ph, b)
-            engine_arm.run_reference(type(controller).law_n, opts, Gc, nm, *common)
+    n_dg = controller.diagnostics_size()
+
+    def outputs(b: int, rec: int) -> tuple:
+        """Record buffers of ``b`` runs, every ``rec`` samples (0: none), and ``fail``."""
+        n_rec = t_all[::rec].size if rec > 0 else 0
+        Q, QD, TAU, D = (np.full((b, n_rec, n), np.nan) for _ in range(4))
+        return (Q, QD, TAU, D, np.full((b, n_rec, n_dg), np.nan),
+                np.full((b, 2), -1, dtype=np.int64),
+                np.full((b, n_rec if act_mode else 0, n), np.nan))
+
+    def trajectory(rec: int, lo: int, hi: int, out: tuple, Pc: np.ndarray, **extra
+                   ) -> Trajectory:
+        Q, QD, TAU, D, DG, fail, TAUC = out
+        rows = slice(None, None, rec)
         diags = controller.split_diagnostics(DG)
         if act_mode:
             diags["tau_cmd"] = TAUC
-        tr = Trajectory(
-            t=t_all, q=Q, qd=QD, tau=TAU, d=D, q_ref=np.broadcast_to(R, Q.shape),
-            qd_ref=np.broadcast_to(RD, Q.shape), diagnostics=diags,
-            seed=int(seed), runs=runs_arr[lo:hi],
-            plant_params=np.broadcast_to(Pc, (b, P.shape[1])), control_dt=control_dt,
-            info={**meta, "boundary_layer": M.boundary_layer_rows(controller, Gc)})
-        return tr, fail
+        return Trajectory(
+            t=t_all[rows].copy(), q=Q, qd=QD, tau=TAU, d=D,
+            q_ref=np.broadcast_to(R[rows], Q.shape), qd_ref=np.broadcast_to(RD[rows], Q.shape),
+            diagnostics=diags, seed=int(seed), runs=runs_arr[lo:hi],
+            plant_params=np.broadcast_to(Pc, (hi - lo, P.shape[1])), control_dt=control_dt,
+            info={**meta, **extra})
 
+    def common(lo: int, hi: int, rec: int, out: tuple, whole: bool) -> tuple:
+        """The loop's arguments after the model (``whole``: inputs of the whole batch, the
+        kernel indexing runs ``lo..hi-1`` itself; else sliced to them)."""
+        Q, QD, TAU, D, DG, fail, TAUC = out
+        cut = slice(None) if whole else slice(lo, hi)
+        Pc = P if P.shape[0] == 1 else np.ascontiguousarray(P[cut])
+        return (Pc, mdh, n, R, RD, RDD, noise[cut], meas[cut], ratio, float(control_dt),
+                substeps, rec, q0[cut], qd0[cut], st0[cut], float(q_max), float(qd_max), Q,
+                QD, TAU, D, DG, fail, int(act_mode), act_lim, act_step, act_alpha, TAUC, fr)
+
+    if engine_name == "fast":
+        # metrics accumulated in the loop; only what is asked for is recorded
+        rec = record_every if trajectory_wanted else 0
+        out = outputs(n_runs, rec)
+        margs = ML.metric_args(controller, t_all, R, n_runs, G)
+        keep_tau = want_metrics and rec != 1
+        hf = np.full((n_runs, n), np.nan)
+
+        def on_done(lo: int, hi: int, tauf: np.ndarray) -> None:
+            if keep_tau:
+                hf[lo:hi] = M.hf_power_rows(tauf.transpose(2, 0, 1), t_all, margs.mk)
+
+        engine_arm.run_fast(type(controller).law_n, (nom_mdh, opts, G, ph)
+                            + common(0, n_runs, rec, out, True), margs,
+                            engine.chunks_for(n_runs, threads, keep_tau, M.TAU_CHUNK),
+                            keep_tau=keep_tau, threads=threads,
+                            name=f"{type(controller).__qualname__}.law_n",
+                            # a user law may reach tanh without declaring it
+                            tanh=bool(controller.needs_tanh())
+                            or not engine_arm.is_shipped(controller), on_done=on_done)
+        fail = out[5]
+        m = None
+        if want_metrics:
+            if not keep_tau:
+                hf = M.hf_power_rows(out[2], t_all, margs.mk)
+            m = ML.metrics_from_accumulators(margs, hf, t_all, fail)
+        if not trajectory_wanted:
+            return None, (m, fail)
+        tr = trajectory(rec, 0, n_runs, out, P)
+        tr.info["fail"] = fail
+        return tr, m
+
+    def chunk(lo: int, hi: int) -> tuple[Trajectory, tuple]:
+        """Reference engine: runs lo..hi-1 at full rate (its metrics need every sample)."""
+        out = outputs(hi - lo, 1)
+        args = common(lo, hi, 1, out, False)
+        Gc = G if G.shape[0] == 1 else np.ascontiguousarray(G[lo:hi])
+        engine_arm.run_reference(type(controller).law_n, opts, Gc,
+                                 engine_arm.nominal(nom_mdh, n, ph, hi - lo), *args)
+        tr = trajectory(1, lo, hi, out, args[0],
+                        boundary_layer=M.boundary_layer_rows(controller, Gc))
+        return tr, out
     if trajectory_wanted:
-        full, fail = chunk(0, n_runs)
+        full, out = chunk(0, n_runs)
+        fail = out[5]
         m = M.with_failures(M.metrics_from_samples(full, batched_spectra=True), fail,
                             control_dt) if want_metrics else None
         full.info["fail"] = fail
@@ -169,19 +216,15 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         if record_every == 1:
             return full, m
         rows = slice(None, None, record_every)
-        thin = Trajectory(
-            t=t_all[rows].copy(), q=full.q[:, rows].copy(), qd=full.qd[:, rows].copy(),
-            tau=full.tau[:, rows].copy(), d=full.d[:, rows].copy(),
-            q_ref=np.broadcast_to(R[rows], full.q[:, rows].shape),
-            qd_ref=np.broadcast_to(RD[rows], full.q[:, rows].shape),
-            diagnostics={k: v[:, rows].copy() for k, v in full.diagnostics.items()},
-            seed=int(seed), runs=runs_arr, plant_params=full.plant_params,
-            control_dt=control_dt, info=full.info)
+        thin = trajectory(record_every, 0, n_runs, tuple(
+            x if x.ndim < 3 or x.shape[1] == 0 else x[:, rows].copy() for x in out), P)
+        thin.info["fail"] = fail
         return thin, m
     # metrics only: chunks of runs, each record dropped once its metrics are taken
     parts, fails = [], []
     for lo in range(0, n_runs, METRICS_CHUNK):
-        tr, fail = chunk(lo, min(n_runs, lo + METRICS_CHUNK))
+        tr, out = chunk(lo, min(n_runs, lo + METRICS_CHUNK))
+        fail = out[5]
         parts.append(M.with_failures(M.metrics_from_samples(tr, batched_spectra=True), fail,
                                      control_dt))
         fails.append(fail)
