@@ -78,12 +78,22 @@ def test_cost_is_linear_in_batch_and_duration_smoke():
 
 
 def test_bench_arm_rows_and_the_explicit_model_refused():
-    from ltsmc.bench import format_arm_report, run_arm_bench
+    from importlib.util import find_spec
+
+    from ltsmc.bench_arm import format_arm_report, run_arm_bench
     r = run_arm_bench("planar-2", states=50, repeat=1, batch=4, duration=0.2)
-    assert set(r["per_evaluation_us"]) == {"compiled_fd_us", "numpy_fd_us", "rtb_accel_us"}
-    assert r["closed_loop"]["batch"] == 4 and r["closed_loop"]["wall_s"] > 0
+    has_rtb = find_spec("roboticstoolbox") is not None
+    assert set(r["per_evaluation_us"]) == {"compiled_fd_us", "numpy_fd_us"} | (
+        {"rtb_accel_us"} if has_rtb else set())
+    assert r["roboticstoolbox"] == ("measured" if has_rtb else
+                                    "not installed (pip install ltsmc[rtb])")
+    c = r["closed_loop"]
+    assert c["batch"] == 4 and c["wall_s"] > 0 and c["user_law_wall_s"] > 0
+    assert c["user_law / shipped"] == c["user_law_wall_s"] / c["wall_s"]
     assert all(v > 0 for v in r["per_evaluation_us"].values())
-    assert "rtb_accel_us / compiled_fd_us" in format_arm_report(r)
+    text = format_arm_report(r)
+    assert "user's copy of the SMC law" in text
+    assert ("rtb_accel_us / compiled_fd_us" in text) == has_rtb
     res = subprocess.run([sys.executable, "-m", "ltsmc.cli", "bench", "--arm", "puma560"],
                          capture_output=True, text=True)
     assert res.returncode == 2 and res.stderr.strip().startswith("error: --arm:")

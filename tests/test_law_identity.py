@@ -77,8 +77,8 @@ def test_unknown_law_id_with_an_n_joint_law_runs_that_law():
 
 @pytest.mark.parametrize("engine", ["fast", "reference"])
 def test_writes_beyond_the_declared_diagnostics_are_caught(engine):
-    with pytest.raises(ParameterError, match=r"TooWide.law writes outside its declared "
-                       r"arrays \(diagnostics width 7"):
+    with pytest.raises(ParameterError, match=r"TooWide.law reads or writes outside "
+                       r"its declared arrays \(index 7 .*diagnostics \[S 3, V 1, eta 3\]"):
         simulate(TooWide(), duration=0.1, engine_name=engine)
 
 

@@ -110,3 +110,113 @@ def test_own_law_with_drawn_plants_keeps_each_run_its_plant_across_metric_chunks
     np.testing.assert_array_equal(many.rms_full[-1:], one.rms_full)
     np.testing.assert_array_equal(many.tv_per_s[-1:], one.tv_per_s)
     assert not np.array_equal(many.rms_full[0], many.rms_full[-1])
+
+
+# ----------------------------------------------------------------- the law interface
+from numba.extending import register_jitable  # noqa: E402
+
+from ltsmc.controllers import interface as law  # noqa: E402
+
+
+@register_jitable(error_model="numpy")
+def _tanh_law(c, g, m, d, lanes):
+    """A user's law that asks for tanh switching (allowed: user laws may reach it)."""
+    for i in range(c.n):
+        for l in lanes:
+            e = c.r[i] - c.q[i, l]
+            ed = c.rd[i] - c.qd[i, l]
+            s = g.lam[i, l] * e + ed
+            c.sn[i, l] = c.st[i, l]
+            m.S[i, l] = s
+            m.A[i, l] = c.rdd[i] + g.lam[i, l] * ed
+            m.RB[i, l] = g.K[i, l] * law.switch(law.TANH, s, g.phi[i, l], c.allow_tanh)
+    law.sliding_output(m, c, g.K, 0, d.S, d.V, d.eta, lanes)
+
+
+@dataclass(frozen=True)
+class TanhSMC(IntegralSMC):
+    law_n = staticmethod(_tanh_law)
+
+
+def test_a_user_law_reaching_tanh_gets_tanh_in_the_compiled_engine():
+    """tanh is a libm call the engine keeps out of the shipped laws' lane loops when their
+    options do not need it; a user law declares nothing, so it must get real tanh, not
+    sat: the compiled run equals numpy's (which always has tanh) to rounding (numpy's
+    tanh and libm's differ by an ulp), and differs from sat."""
+    arm = arms.load("planar-2")
+    from ltsmc.references import Step
+    kw = dict(reference=Step(final=(1.0, 0.5), time=0.1, joints=2), duration=0.6, batch=2,
+              disturbance=NOISE, seed=3)
+    g = dict(model=arm, lam=2.0, ki=0.0, phi=0.5)
+    fast = simulate(TanhSMC(**g), **kw)
+    ref = simulate(TanhSMC(**g), engine_name="reference", **kw)
+    sat = simulate(IntegralSMC(**g), engine_name="reference", **kw)
+    np.testing.assert_allclose(fast.q, ref.q, rtol=0, atol=1e-12)
+    assert np.abs(fast.tau - sat.tau).max() > 1e-3
+
+
+def _old_form_integral_smc(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
+    """The example's law in the older per-lane form (positional, gains by offset)."""
+    from ltsmc.controllers import sliding
+    n = nm[1]
+    A, RB, S = nm[4], nm[5], nm[6]
+    for i in range(n):
+        e = r[i] - q[i, l]
+        ed = rd[i] - qd[i, l]
+        integral = sliding.integrate_error(0, st[i, l], e, dt)
+        lam, K, ki, phi = g[i, l], g[n + i, l], g[2 * n + i, l], g[3 * n + i, l]
+        s = lam * e + ed + ki * integral
+        sn[i, l] = integral
+        S[i, l] = s
+        A[i, l] = rdd[i] + lam * ed + ki * e
+        RB[i, l] = K * sliding.psi(1, s, phi, allow_tanh)
+    sliding.sliding_output_n(nm, q, qd, g, n, 0, tau, dg, l)
+
+
+@dataclass(frozen=True)
+class OldFormIntegralSMC(IntegralSMC):
+    law_n = staticmethod(_old_form_integral_smc)
+
+
+@pytest.mark.parametrize("engine", ["reference", pytest.param("fast", marks=pytest.mark.slow)])
+def test_a_law_in_the_older_positional_form_still_runs_and_equals_the_new_form(engine):
+    arm = arms.load("planar-2")
+    from ltsmc.references import Step
+    kw = dict(reference=Step(final=(1.0, 0.5), time=0.1, joints=2), duration=0.5, batch=2,
+              disturbance=NOISE, seed=5, engine_name=engine)
+    old = simulate(OldFormIntegralSMC(model=arm, ki=2.0), **kw)
+    new = simulate(IntegralSMC(model=arm, ki=2.0), **kw)
+    np.testing.assert_array_equal(old.q, new.q)
+    np.testing.assert_array_equal(old.diagnostics["V"], new.diagnostics["V"])
+
+
+@register_jitable(error_model="numpy")
+def _misnamed_law(c, g, m, d, lanes):
+    for i in range(c.n):
+        for l in lanes:
+            c.tau[i, l] = g.lamda[i, l] * (c.r[i] - c.q[i, l])
+
+
+@register_jitable(error_model="numpy")
+def _reads_past_law(c, g, m, d, lanes):
+    for i in range(c.n + 1):
+        for l in lanes:
+            c.tau[0, l] = g.K[i, l]
+
+
+@pytest.mark.parametrize("fn, msg", [
+    (_misnamed_law, r"uses a name it does not declare .*lamda.*gains: \['lam', 'K', 'ki', "
+                    r"'phi'\]"),
+    (_reads_past_law, r"reads or writes outside its declared arrays \(index 3 .*gains "
+                      r"\[lam 3, K 3, ki 3, phi 3\]")])
+def test_a_law_using_undeclared_gains_is_named_before_it_compiles(fn, msg):
+    cls = type("Bad", (IntegralSMC,), {"law_n": staticmethod(fn)})
+    cls = dataclass(frozen=True)(cls)
+    with pytest.raises(ParameterError, match=msg):
+        simulate(cls(), duration=0.1)
+
+
+def test_parameter_error_is_public_and_one_line():
+    import ltsmc
+    err = ltsmc.ParameterError("controller.K", "must be > 0", -1.0)
+    assert str(err) == "controller.K: must be > 0 (got -1.0)" and isinstance(err, ValueError)

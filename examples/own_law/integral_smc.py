@@ -3,10 +3,11 @@
     S   = lam e + ed + ki I          (I the error integral, a state of the law)
     tau = M^(q) (qdd_d + lam ed + ki e) + N^(q, qd) + K sat(S / phi)
 
-The law function works on one lane ``l`` of lane-major arrays (``q[i, l]`` is joint i) and
-uses ltsmc's shared pieces: the error integral, the switching function and the common
-tail that turns the desired acceleration ``A`` and robust term ``RB`` into torque through
-the nominal model (RNEA on an arm, the explicit formulas on the paper's PUMA).
+The law is one function of the law interface (``ltsmc.controllers.interface``): the
+context ``c`` (measured state, reference, dt, the law's state), the gains ``g`` by the
+names declared below, the nominal model ``m`` (RNEA on an arm, the explicit formulas on the
+paper's PUMA) and the diagnostics ``d`` by name.  ``l`` runs over the lanes (runs) of a
+block, innermost, so that the engine vectorises the law across runs.
 """
 
 from dataclasses import dataclass, field
@@ -14,25 +15,24 @@ from typing import ClassVar
 
 from numba.extending import register_jitable
 
-from ltsmc.controllers import Controller, sliding
+from ltsmc.controllers import Controller, interface as law
 from ltsmc.models import Puma560
 
 
 @register_jitable(error_model="numpy")
-def integral_smc_law(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    n = nm[1]                                  # joints of the nominal model
-    A, RB, S = nm[4], nm[5], nm[6]             # per-joint outputs the tail reads
-    for i in range(n):
-        e = r[i] - q[i, l]
-        ed = rd[i] - qd[i, l]
-        integral = sliding.integrate_error(0, st[i, l], e, dt)
-        lam, K, ki, phi = g[i, l], g[n + i, l], g[2 * n + i, l], g[3 * n + i, l]
-        s = lam * e + ed + ki * integral
-        sn[i, l] = integral
-        S[i, l] = s
-        A[i, l] = rdd[i] + lam * ed + ki * e
-        RB[i, l] = K * sliding.psi(1, s, phi, allow_tanh)      # 1 = sat
-    sliding.sliding_output_n(nm, q, qd, g, n, 0, tau, dg, l)  # K starts at offset n
+def integral_smc_law(c, g, m, d, lanes):
+    for i in range(c.n):
+        for l in lanes:
+            e = c.r[i] - c.q[i, l]
+            ed = c.rd[i] - c.qd[i, l]
+            integral = law.integrate_error(0, c.st[i, l], e, c.dt)
+            s = g.lam[i, l] * e + ed + g.ki[i, l] * integral
+            c.sn[i, l] = integral                      # the new state (c.st is the old)
+            m.S[i, l] = s
+            m.A[i, l] = c.rdd[i] + g.lam[i, l] * ed + g.ki[i, l] * e  # desired acceleration
+            m.RB[i, l] = g.K[i, l] * law.switch(law.SAT, s, g.phi[i, l], c.allow_tanh)
+    # tau = M^ A + N^ + RB, and the diagnostics S, V = S^T M^ S / 2, eta = K / M^_ii
+    law.sliding_output(m, c, g.K, 0, d.S, d.V, d.eta, lanes)
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ _LAZY = {
     "Puma560": ".models", "Puma560Constants": ".models",
     "simulate": ".simulate", "simulate_metrics": ".simulate",
     "SimulationError": ".simulate", "Trajectory": ".trajectory",
+    "ParameterError": "._validation",
 }
 
 __all__ = [*_LAZY, "__version__"]

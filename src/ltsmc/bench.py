@@ -40,7 +40,7 @@ from ._kernelcache import kernel_cache
 from ._validation import ParameterError
 from .controllers.smc import smc_law
 
-__all__ = ["run_bench", "format_report", "run_arm_bench", "format_arm_report"]
+__all__ = ["run_bench", "format_report"]
 
 EVALS_PER_STEP = 4  # RK4, one substep
 SCENARIO = "paper-smc-noise"
@@ -341,70 +341,4 @@ def format_report(r: dict[str, Any]) -> str:
     if r.get("whole_run_peak_rss_mb"):
         lines.append(f"{'peak RSS of the whole run [MB]':<44}"
                      f"{r['whole_run_peak_rss_mb']:>10.0f}")
-    return "\n".join(lines)
-
-
-def run_arm_bench(name: str, states: int = 4000, repeat: int = 3,
-                  with_rtb: bool = True, batch: int = 0, duration: float = 10.0,
-                  threads: int = 2) -> dict[str, Any]:
-    """Forward dynamics of one arm, per evaluation, side by side in one process: the
-    compiled kernels over a batch of ``states``, the numpy path, and baselines
-    (roboticstoolbox's ``accel`` per state from Python; Pinocchio's ``aba`` is not built
-    here and is reported absent).  With ``batch`` > 0 also the closed loop: ``batch`` runs
-    x ``duration`` s of the arm's shipped ``<name>-smc`` scenario (SMC with its
-    disturbance), metrics included, timed once after a warm-up run."""
-    from .arms import Arm, compiled, load
-
-    arm = load(name)
-    if not isinstance(arm, Arm):
-        raise ParameterError("--arm", "needs a generic arm (puma560-akb is the explicit "
-                             "model the main bench measures)", name)
-    rng = np.random.default_rng(0)
-    q, qd, tau = (rng.uniform(-2, 2, (states, arm.n)) for _ in range(3))
-    compiled.forward_dynamics(arm, q, qd, tau)     # compile or load from the cache
-    per = {"compiled_fd_us": _best(lambda: compiled.forward_dynamics(arm, q, qd, tau),
-                                   repeat) / states * 1e6,
-           "numpy_fd_us": _best(lambda: arm.forward_dynamics(q, qd, tau), repeat)
-           / states * 1e6}
-    if with_rtb:
-        from .arms.interop import to_roboticstoolbox
-        robot = to_roboticstoolbox(arm.description)
-        k = min(states, 200)
-
-        def loop() -> None:
-            for i in range(k):
-                robot.accel(q[i], qd[i], tau[i])
-        per["rtb_accel_us"] = _best(loop, repeat) / k * 1e6
-    ratios = {f"{k} / compiled_fd_us": v / per["compiled_fd_us"] for k, v in per.items()
-              if k != "compiled_fd_us"}
-    out = {"arm": name, "n": arm.n, "states": states, "repeat": repeat,
-           "per_evaluation_us": per, "ratios": ratios, "pinocchio": "not measured"}
-    if batch > 0:
-        from .experiments.scenario import load_scenario, shipped_scenario_path
-        sc = load_scenario(shipped_scenario_path(f"{name}-smc")).replace(
-            {"simulation.duration": duration, "simulation.batch": batch})
-        sc.replace({"simulation.batch": 2, "simulation.duration": 0.1}).run_metrics(
-            threads=threads)                                   # compile / cache load
-        t0 = time.perf_counter()
-        sc.run_metrics(threads=threads)
-        wall = time.perf_counter() - t0
-        out["closed_loop"] = {"scenario": f"{name}-smc", "batch": batch,
-                              "duration_s": duration, "threads": threads, "wall_s": wall,
-                              "run_seconds_per_wall_second": batch * duration / wall}
-    return out
-
-
-def format_arm_report(r: dict[str, Any]) -> str:
-    lines = [f"ltsmc bench --arm {r['arm']}: forward dynamics, n = {r['n']}, "
-             f"{r['states']} states, best of {r['repeat']}", "",
-             f"{'row':<34}{'us per evaluation':>18}"]
-    lines += [f"{k:<34}{v:>18.3f}" for k, v in r["per_evaluation_us"].items()]
-    lines += ["", f"{'ratio':<44}{'value':>10}"]
-    lines += [f"{k:<44}{v:>10.3g}" for k, v in r["ratios"].items()]
-    lines.append(f"pinocchio: {r['pinocchio']}")
-    c = r.get("closed_loop")
-    if c:
-        lines += ["", f"closed loop {c['scenario']}: {c['batch']} runs x {c['duration_s']:g} s "
-                  f"on {c['threads']} threads, metrics included: {c['wall_s']:.1f} s "
-                  f"({c['run_seconds_per_wall_second']:.0f} run-seconds per second)"]
     return "\n".join(lines)

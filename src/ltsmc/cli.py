@@ -154,7 +154,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import format_arm_report, format_report, run_arm_bench, run_bench
+    from .bench import format_report, run_bench
+    from .bench_arm import format_arm_report, run_arm_bench
 
     if args.arm:
         r = run_arm_bench(args.arm, repeat=max(1, args.repeat), with_rtb=not args.no_rtb,

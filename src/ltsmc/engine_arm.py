@@ -32,6 +32,7 @@ from .controllers.adaptive_smc import adaptive_smc_law_n
 from .controllers.computed_torque import computed_torque_law_n
 from .controllers.ltsmc import ltsmc_law_n
 from .controllers.smc import smc_law_n
+from .controllers import interface as li
 from .controllers._sliding import EXPLICIT
 from .controllers.super_twisting import super_twisting_law_n
 
@@ -49,56 +50,62 @@ def is_shipped(controller) -> bool:
     return any(law_n is f for f in SHIPPED_LAWS_N)
 
 
-def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> tuple:
-    """The nominal-model tuple the n-joint laws receive (see ``controllers._sliding``)."""
-    return (mdh, n, np.ascontiguousarray(np.broadcast_to(ph[:, None], (ph.size, lanes))),
-            np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
-            np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)))
+def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> li.Model:
+    """The nominal-model workspace the n-joint laws receive (``interface.Model``)."""
+    return li.Model(mdh, n, np.ascontiguousarray(np.broadcast_to(ph[:, None],
+                                                                 (ph.size, lanes))),
+                    np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
+                    np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)),
+                    1.0 if mdh == EXPLICIT or R.has_friction(ph, n) else 0.0)
 
 
 @register_jitable(error_model="numpy")
-def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr):
+def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
     """Plant forward dynamics on ``lanes``: the arm's (RNEA + CRBA + Cholesky, its
-    friction in its parameters) or, for ``mdh = EXPLICIT``, the paper's explicit PUMA
-    formulas with the joint friction ``fr`` (``ltsmc.friction``) when ``fr[0]`` is set."""
+    friction in its parameters, left out when ``pf`` is 0.0: the arm has none) or, for
+    ``mdh = EXPLICIT``, the paper's explicit PUMA formulas with the joint friction ``fr``
+    (``ltsmc.friction``) when ``fr[0]`` is set."""
     if mdh == EXPLICIT:
         for c in lanes:
             out[0, c], out[1, c], out[2, c] = engine._accel_f(
                 pa, c, q[1, c], q[2, c], qd[0, c], qd[1, c], qd[2, c], u[0, c], u[1, c],
                 u[2, c], fr)
     else:
-        R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, lanes)
+        R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, pf)
 
 
 @register_jitable(error_model="numpy")
-def _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, lanes, fr):
+def _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, lanes, fr, pf):
     """``substeps`` classical RK4 steps of the plant on ``lanes`` with the torque ``u``
-    held; ``K`` (8 + 2, n, lanes) is scratch: k1..k4 of q and qd, the stage state."""
-    for _ in range(substeps):
-        for i in range(n):
-            for c in lanes:
-                K[8, i, c] = q[i, c]
-                K[9, i, c] = qd[i, c]
-        _plant(pa, mdh, n, K[8], K[9], u, K[4], Z, M, W, lanes, fr)
-        for i in range(n):
-            for c in lanes:
-                K[0, i, c] = qd[i, c]
-        for stage in range(1, 4):
+    held; ``K`` (8 + 2, n, lanes) is scratch: k1..k4 of q and qd, the stage state.
+
+    The four stages of all substeps are one loop with a run-time trip count around one
+    call of the dynamics, so that the compiler inlines it once (not four times: the
+    kernels compile several times faster, and run as fast)."""
+    for it in range(4 * substeps):
+        stage = it % 4
+        if stage == 0:
+            for i in range(n):
+                for c in lanes:
+                    K[8, i, c] = q[i, c]
+                    K[9, i, c] = qd[i, c]
+        else:
             f = 0.5 * h if stage < 3 else h
             for i in range(n):
                 for c in lanes:
                     K[8, i, c] = q[i, c] + f * K[stage - 1, i, c]
                     K[9, i, c] = qd[i, c] + f * K[4 + stage - 1, i, c]
-            _plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, lanes, fr)
-            for i in range(n):
-                for c in lanes:
-                    K[stage, i, c] = K[9, i, c]
+        _plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, lanes, fr, pf)
         for i in range(n):
             for c in lanes:
-                q[i, c] = q[i, c] + h / 6.0 * (K[0, i, c] + 2.0 * K[1, i, c]
-                                                + 2.0 * K[2, i, c] + K[3, i, c])
-                qd[i, c] = qd[i, c] + h / 6.0 * (K[4, i, c] + 2.0 * K[5, i, c]
-                                                  + 2.0 * K[6, i, c] + K[7, i, c])
+                K[stage, i, c] = K[9, i, c]
+        if stage == 3:
+            for i in range(n):
+                for c in lanes:
+                    q[i, c] = q[i, c] + h / 6.0 * (K[0, i, c] + 2.0 * K[1, i, c]
+                                                    + 2.0 * K[2, i, c] + K[3, i, c])
+                    qd[i, c] = qd[i, c] + h / 6.0 * (K[4, i, c] + 2.0 * K[5, i, c]
+                                                      + 2.0 * K[6, i, c] + K[7, i, c])
 
 
 def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt, substeps,
@@ -119,8 +126,10 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     M = np.zeros((n, n, n_runs))
     Z = np.zeros((n, n_runs))
 
+    pf = 1.0 if mdh == EXPLICIT or R.has_friction(P, n) else 0.0
+
     def advance(q, qd, u):
-        _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (slice(None),), fr)
+        _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (slice(None),), fr, pf)
 
     engine.reference_loop(law, o, G, nm, n, R_, RD, RDD, noise, meas, ratio, dt, rec_every,
                           q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, advance,
@@ -131,18 +140,20 @@ LANES = 64      # runs per block of the arm kernel (lanes of the block buffer)
 
 
 def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: int,
-                     n_g: int, n_st: int, n_dg: int):
-    """The kernel around ``control`` (a ``register_jitable`` function ``control(law_id, o,
-    g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh)`` calling one n-joint law on
-    lane ``l``: a shipped law or a user's, :func:`kernel_for`) for one arm shape.
+                     n_g: int, n_st: int, n_dg: int, plant_fric: float, nom_fric: float,
+                     tanh: bool):
+    """The kernel around ``control`` (a ``register_jitable`` function ``control(o, g, nm,
+    dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh)`` calling one n-joint law on the
+    block's ``lanes``: a shipped law or a user's, :func:`kernel_for`) for one arm shape.
 
     Runs go in blocks of :data:`LANES`.  Every per-run quantity of a block (parameters,
     gains, state, torques, the RK4 stages, the models' work arrays) is a row-slice of one
     block buffer whose width and row offsets are compile-time constants (``n``, the
     conventions and the widths are closure constants), so the loops over lanes, which are
     the innermost loops of every stage (``_rbd``, :func:`_rk4`), have affine, provably
-    disjoint accesses and LLVM vectorises them across runs.  The law runs lane by lane
-    (its own joint loops inside)."""
+    disjoint accesses and LLVM vectorises them across runs.  A law of the interface
+    (:mod:`ltsmc.controllers.interface`) loops over the lanes itself, and its model calls
+    are vectorised too; a law of the older per-lane form runs lane by lane."""
     from .arms._rbd import NW
     ns = max(n_st, 1)
     nd = max(n_dg, 1)
@@ -159,10 +170,10 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
     rows = o_nw + NW * n + 4 * n + n * n
     LW = LANES
 
-    def block_loop(law_id, o, G, ph, P, mdh_, n_, R_, RD, RDD, noise, meas, ratio, dt,
+    def block_loop(o, G, ph, P, mdh_, n_, R_, RD, RDD, noise, meas, ratio, dt,
                    substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
                    act_mode, act_lim, act_step, act_alpha, TAUC, fr, mk, my0, mdy, k_last,
-                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, tanh, lo, hi):
+                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, lo, hi):
         """Runs ``lo..hi-1`` in blocks of LANES: simulate, record every ``rec_every``
         samples (0: nothing), accumulate the metrics (``metrics_loop``) into ``FACC,
         IACC``, and, when ``TAUF`` is not empty, keep the full-rate applied torque of runs
@@ -201,13 +212,18 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
         S = WS[o2 + 2 * n:o2 + 3 * n]
         T = WS[o2 + 3 * n:o2 + 4 * n]
         Mn = WS[o2 + 4 * n:o2 + 4 * n + n * n].reshape((n, n, LW))
-        nm = (nom_mdh, n, pn, Wn, A, RB, S, T, Mn)
+        nm = li.Model(nom_mdh, n, pn, Wn, A, RB, S, T, Mn, nom_fric)
         alive = np.zeros(LW, dtype=np.bool_)
         for b0 in range(lo, hi, LW):
             nl = min(LW, hi - b0)
-            lanes = range(nl)
+            # the computing loops run over all LW lanes, a trip count known at compile
+            # time (with a run-time count the vectoriser needs run-time alias checks of
+            # every view, measured: 2.7 against 1.55 us per RK4 step and lane); the
+            # lanes past nl repeat the block's last run and are never read out
+            lanes = range(LW)
+            live = range(nl)
             for l in lanes:
-                b = b0 + l
+                b = b0 + min(l, nl - 1)
                 for j in range(n_pa):
                     pa[j, l] = P[b if P.shape[0] > 1 else 0, j]
                 for j in range(n_ph):
@@ -221,23 +237,18 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                     st[j, l] = st0[b, j]
                 for i in range(n):
                     PHIb[i, l] = phi[b if phi.shape[0] > 1 else 0, i]
-                alive[l] = True
+                alive[l] = l < nl
             ML.reset_lanes(FA, IA, n, nl)
             n_alive = nl
             for k in range(n_samples):
                 km = k if n_meas > 1 else 0
                 for i in range(n):
                     for l in lanes:
-                        qm[i, l] = q[i, l] + meas[b0 + l, km, i]
-                        qdm[i, l] = qd[i, l] + meas[b0 + l, km, n + i]
-                if tanh:
-                    for l in lanes:
-                        control(law_id, o, g, nm, dt, qm, qdm, R_[k], RD[k], RDD[k], st, sn,
-                                tau, dg, l, True)
-                else:
-                    for l in lanes:
-                        control(law_id, o, g, nm, dt, qm, qdm, R_[k], RD[k], RDD[k], st, sn,
-                                tau, dg, l, False)
+                        b = b0 + min(l, nl - 1)
+                        qm[i, l] = q[i, l] + meas[b, km, i]
+                        qdm[i, l] = qd[i, l] + meas[b, km, n + i]
+                control(o, g, nm, dt, qm, qdm, R_[k], RD[k], RDD[k], st, sn, tau, dg, lanes,
+                        tanh)
                 for j in range(n_st):
                     for l in lanes:
                         st[j, l] = sn[j, l]
@@ -252,13 +263,13 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                 kd = k // ratio
                 if rec_every > 0 and k % rec_every == 0:
                     row = k // rec_every
-                    for l in lanes:
+                    for l in live:
                         if alive[l]:
                             engine.record_lane(Q, QD, TAU, D, TAUC, DG, b0 + l, row, kd, q, qd,
                                                ta, tau, dg, noise, n, rec_cmd, l)
                 if keep_tau:
                     for i in range(n):
-                        for l in lanes:
+                        for l in live:
                             TAUF[k, i, b0 + l - tauf_lo] = ta[i, l]
                 ML.accumulate(k, q, R_, ta, dg, FA, IA, mk, my0, mdy, k_last, n_samples,
                               s_off, eta_off, PHIb, use_phi, tau, act_lim, sat_on, n, nl)
@@ -266,8 +277,8 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                     break
                 for i in range(n):
                     for l in lanes:
-                        u[i, l] = ta[i, l] + noise[b0 + l, kd, i]
-                _rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr)
+                        u[i, l] = ta[i, l] + noise[b0 + min(l, nl - 1), kd, i]
+                _rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
                 n_alive -= engine.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
                 if n_alive == 0:
                     break
@@ -290,11 +301,13 @@ def _digest() -> str:
 
 
 # LLVM settings while an arm kernel compiles: inline the formulas into the lane loops,
-# unroll the loops over joints (trip count n <= 8, known at compile time) but never those
-# over lanes (64), and allow the vectoriser the run-time alias checks of the block
-# buffer's views.  Measured on puma560-6, one forward dynamics per lane: 1330 ns with
-# numba's defaults, 520 ns with the inlining and alias budget, 400 ns with the unrolling.
-_LLVM_OPTIONS = engine._LLVM_OPTIONS + ("-unroll-full-max-count=8",
+# allow the vectoriser the run-time alias checks of the block buffer's views, and unroll
+# the loops over joints fully (trip count n <= 7, known at compile time).  The lane loops
+# run 64 lanes, 8 vector iterations: a full-unroll limit of 8 unrolled those too and one
+# kernel took 164 s to compile.  Measured on puma560-6 (SMC, one thread, per run-step):
+# 3.1 us and 22 s of compile with numba's unrolling, 2.6 us and 37 s with these; on
+# planar-2 both compile in 19 s.
+_LLVM_OPTIONS = engine._LLVM_OPTIONS + ("-unroll-full-max-count=7",
                                         "-unroll-threshold=20000")
 _LLVM_DEFAULTS = engine._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
                                           "-unroll-threshold=300")
@@ -313,14 +326,17 @@ def _law_source_key(law_n) -> bytes | None:
     return data + f"{fn.__module__}.{fn.__qualname__}".encode()
 
 
-def kernel_for(law_n, shape: tuple) -> tuple:
+def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
     """The block kernel (:func:`_make_block_loop`) around the n-joint law ``law_n`` for
-    the arm ``shape = (n, mdh, nom_mdh, n_pa, n_ph, n_g, n_st, n_dg)``, once per process,
-    cached on disk in a folder of its own keyed by the kernel sources, the law's source
-    and the shape (numba keys a cache entry by the loop's source only, so two kernels
-    must never share a folder).  Shipped laws and user laws are compiled the same way.
-    Returns ``(dispatcher, cache folder name or None)``."""
-    key = (law_n, shape)
+    the arm ``shape = (n, mdh, nom_mdh, n_pa, n_ph, n_g, n_st, n_dg, plant_fric,
+    nom_fric, tanh)`` (``tanh``: whether the law may reach tanh, a kernel constant) and the
+    law's
+    ``layouts`` (``interface.law_layouts``: its gains' and diagnostics' names and widths),
+    once per process, cached on disk in a folder of its own keyed by the kernel sources,
+    the law's source, the shape and the layouts (numba keys a cache entry by the loop's
+    source only, so two kernels must never share a folder).  Shipped laws and user laws
+    are compiled the same way.  Returns ``(dispatcher, cache folder name or None)``."""
+    key = (law_n, shape, layouts)
     if key in _kernels:
         return _kernels[key]
     try:
@@ -328,16 +344,26 @@ def kernel_for(law_n, shape: tuple) -> tuple:
     except Exception as err:  # pragma: no cover - register_jitable rarely fails itself
         raise engine.NotCompiledError(f"law {law_n!r}: {err}") from None
 
-    @register_jitable(error_model="numpy")
-    def control(law_id, o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh):
-        jit_law(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh)
+    if li.is_lanes_law(law_n):
+        make_g = li.named_rows("Gains", layouts[0])[1]
+        make_d = li.named_rows("Diagnostics", layouts[1])[1]
+
+        @register_jitable(error_model="numpy")
+        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh):
+            jit_law(li.Context(nm.n, dt, o, q, qd, r, rd, rdd, st, sn, tau, tanh), make_g(g),
+                    nm, make_d(dg), lanes)
+    else:                                   # the older per-lane form
+        @register_jitable(error_model="numpy")
+        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh):
+            for l in lanes:
+                jit_law(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh)
 
     src = _law_source_key(law_n)
     folder = None
     if src is not None:
         h = hashlib.sha1(_digest().encode())
         h.update(src)
-        h.update(repr(shape).encode())
+        h.update(repr((shape, layouts)).encode())
         folder = f"arm-loop-{h.hexdigest()[:16]}"
     with kernel_cache(folder) if folder is not None else nullcontext():
         kernel = numba.njit(nogil=True, error_model="numpy", cache=folder is not None)(
@@ -361,7 +387,7 @@ def _compile(kernel, folder, sig) -> None:
 
 def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, int]],
              keep_tau: bool = False, threads: int = 1, name: str = "", tanh: bool = True,
-             on_done=None) -> None:
+             on_done=None, layouts: tuple = ((), ())) -> None:
     """Compiled execution of the n-joint law ``law_n``: ``args`` as :func:`run_reference`
     after ``law`` (with ``ph`` the nominal arm parameters instead of ``nm``, and the
     nominal convention ``nom_mdh`` first), the metrics accumulated into ``margs``.
@@ -371,18 +397,22 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     applied torque in a buffer ``(n_samples, n, hi - lo)`` that lives while
     ``on_done(lo, hi, buffer)`` runs (the spectra).  ``tanh``: whether the law's options
     may reach ``tanh`` (a libm call, which keeps the law's lane loop scalar); ``name``
-    names the law in errors.  Runs are independent and every lane computes the same IEEE
+    names the law in errors; ``layouts`` the law's gains and diagnostics
+    (``interface.law_layouts``).  Runs are independent and every lane computes the same IEEE
     operations, so nothing depends on chunks or threads."""
     nom_mdh, o, G, ph, P, mdh, n = args[:7]
     rest = args[7:]
     n_samples = rest[0].shape[0]
     st0, DG = rest[11], rest[18]
     shape = (int(n), int(mdh), int(nom_mdh), int(P.shape[1]), int(ph.size), int(G.shape[1]),
-             int(st0.shape[1]), int(DG.shape[2]))
-    kernel, folder = kernel_for(law_n, shape)
-    call = (0, o, G, ph, P, mdh, n, *rest, *margs)
+             int(st0.shape[1]), int(DG.shape[2]),
+             # friction left out of the plant / the model where neither has any (exact)
+             1.0 if mdh == EXPLICIT or R.has_friction(P, n) else 0.0,
+             1.0 if nom_mdh == EXPLICIT or R.has_friction(ph, n) else 0.0, bool(tanh))
+    kernel, folder = kernel_for(law_n, shape, layouts)
+    call = (o, G, ph, P, mdh, n, *rest, *margs)
     empty = np.empty((0, 0, 0))
-    sig = tuple(numba.typeof(a) for a in (*call, empty, 0, bool(tanh), 0, 0))
+    sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0))
     try:
         _compile(kernel, folder, sig)
     except numba.core.errors.NumbaError as err:
@@ -393,7 +423,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
 
     def one(lo: int, hi: int) -> None:
         tauf = np.empty((n_samples, int(n), hi - lo)) if keep_tau else empty
-        kernel(*call, tauf, lo, bool(tanh), lo, hi)
+        kernel(*call, tauf, lo, lo, hi)
         if on_done is not None:
             on_done(lo, hi, tauf)
 

@@ -279,13 +279,21 @@ def _is_user_law_n(controller) -> bool:
 
 
 def probe_law(controller, attr: str, o, G, nominal, n: int, dt: float, R, RD, RDD, st0,
-              n_dg: int) -> None:
+              n_dg: int) -> bool:
     """One control sample of the law ``type(controller).<attr>`` in numpy on one run with
     the declared widths: the compiled engines do not check bounds, so a law that writes
     more diagnostics, state or torque entries than it declares must fail here, clearly,
-    not corrupt memory there.  ``nominal`` is the law's model argument for one lane."""
+    not corrupt memory there.  ``nominal`` is the law's model argument for one lane.
+
+    Returns whether the law, with these options, reaches ``tanh`` through its
+    ``allow_tanh`` switch: a second sample off the reference (every sliding variable
+    nonzero, where tanh and sat differ) is run with tanh allowed and not; equal outputs
+    mean the compiled engine may leave tanh out (a libm call that keeps the law's lane
+    loops scalar) exactly."""
+    from .controllers import interface as li
     cls = type(controller)
-    law = getattr(cls, attr)
+    layouts = li.law_layouts(controller)
+    law = li.positional(getattr(cls, attr), layouts)
     n_st = st0.shape[1]
     q = np.zeros((n, 1))
     try:
@@ -294,10 +302,26 @@ def probe_law(controller, attr: str, o, G, nominal, n: int, dt: float, R, RD, RD
                 st0[:1].T.copy(), np.zeros((n_st, 1)), np.zeros((n, 1)), np.zeros((n_dg, 1)),
                 slice(None), True)
     except IndexError as err:
+        gains = ", ".join(f"{k} {w}" for k, w in layouts[0])
+        diags = ", ".join(f"{k} {w}" for k, w in layouts[1])
         raise ParameterError(
-            "controller", f"{cls.__qualname__}.{attr} writes outside its declared arrays "
-            f"(diagnostics width {n_dg} from {cls.__qualname__}.diagnostics, state size "
-            f"{n_st}, {n} torques): {err}", show_value=False) from None
+            "controller", f"{cls.__qualname__}.{attr} reads or writes outside its declared "
+            f"arrays ({err}); it declares gains [{gains}], diagnostics [{diags}], state "
+            f"size {n_st}, {n} joints", show_value=False) from None
+    except AttributeError as err:
+        raise ParameterError(
+            "controller", f"{cls.__qualname__}.{attr} uses a name it does not declare "
+            f"({err}); gains: {[k for k, _ in layouts[0]]}, diagnostics: "
+            f"{[k for k, _ in layouts[1]]}", show_value=False) from None
+    off = (0.1 + 0.05 * np.arange(n))[:, None]
+    outs = []
+    for allow in (True, False):
+        st, tau, dg = np.zeros((n_st, 1)), np.zeros((n, 1)), np.zeros((n_dg, 1))
+        with np.errstate(all="ignore"):
+            law(o, G[:1].T.copy(), nominal, dt, R[0][:, None] + off, -off, R[0], RD[0],
+                RDD[0], st0[:1].T.copy(), st, tau, dg, slice(None), allow)
+        outs.append((st, tau, dg))
+    return any(not np.array_equal(a, b, equal_nan=True) for a, b in zip(*outs))
 
 
 def _execute(controller, prep: _Prepared, engine_name: str, threads: int | None,

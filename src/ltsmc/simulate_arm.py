@@ -52,6 +52,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     chunks of :data:`METRICS_CHUNK` so that memory stays bounded."""
     from . import metrics as M
     from . import metrics_loop as ML
+    from .controllers import interface as li
     from .simulate import (_actuator_info, _friction_vector, checked_actuator, probe_law,
                            sampled_inputs)
 
@@ -120,8 +121,9 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         raise ParameterError("controller", f"{type(controller).__qualname__} has no n-joint "
                              "law (law_n); it runs on the PUMA 560 model only",
                              show_value=False)
-    probe_law(controller, "law_n", opts, G, engine_arm.nominal(nom_mdh, n, ph, 1), n,
-              control_dt, R, RD, RDD, st0, controller.diagnostics_size())
+    reaches_tanh = probe_law(controller, "law_n", opts, G, engine_arm.nominal(nom_mdh, n, ph,
+                                                                            1),
+                             n, control_dt, R, RD, RDD, st0, controller.diagnostics_size())
     if threads is None:
         threads = min(os.cpu_count() or 1, n_runs)
     meta = {"controller": type(controller).__name__, "gains": controller.describe(),
@@ -131,6 +133,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     meta.update(info or {})
 
     n_dg = controller.diagnostics_size()
+    layouts = li.law_layouts(controller)
 
     def outputs(b: int, rec: int) -> tuple:
         """Record buffers of ``b`` runs, every ``rec`` samples (0: none), and ``fail``."""
@@ -181,9 +184,10 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                             engine.chunks_for(n_runs, threads, keep_tau, M.TAU_CHUNK),
                             keep_tau=keep_tau, threads=threads,
                             name=f"{type(controller).__qualname__}.law_n",
-                            # a user law may reach tanh without declaring it
-                            tanh=bool(controller.needs_tanh())
-                            or not engine_arm.is_shipped(controller), on_done=on_done)
+                            # a shipped law declares it; a user law is probed
+                            tanh=bool(controller.needs_tanh()) if engine_arm.is_shipped(
+                                controller) else reaches_tanh, on_done=on_done,
+                            layouts=layouts)
         fail = out[5]
         m = None
         if want_metrics:
@@ -201,7 +205,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         out = outputs(hi - lo, 1)
         args = common(lo, hi, 1, out, False)
         Gc = G if G.shape[0] == 1 else np.ascontiguousarray(G[lo:hi])
-        engine_arm.run_reference(type(controller).law_n, opts, Gc,
+        engine_arm.run_reference(li.positional(type(controller).law_n, layouts), opts, Gc,
                                  engine_arm.nominal(nom_mdh, n, ph, hi - lo), *args)
         tr = trajectory(1, lo, hi, out, args[0],
                         boundary_layer=M.boundary_layer_rows(controller, Gc))

@@ -49,6 +49,14 @@ WR, WP, WV, WA, WF, WCM, WCH, WCI, WX = 0, 9, 12, 18, 24, 30, 31, 34, 40
 NW = 46      # WX (6 rows of joint 0's slot): scratch of the CRBA's force chain and Cholesky
 
 
+def has_friction(params: np.ndarray, n: int) -> bool:
+    """Whether any joint of any row of ``params (rows, n_params)`` has viscous or Coulomb
+    friction; without, F(qd) = 0 and a kernel may leave it (and its libm tanh) out."""
+    p = np.atleast_2d(params)
+    cols = [i * NP + k for i in range(n) for k in (VISC, COUL)]
+    return bool(np.any(p[:, cols] != 0.0))
+
+
 def n_params(n: int) -> int:
     """Length of the parameter vector of an ``n``-joint arm."""
     return n * NP + 3
@@ -387,10 +395,12 @@ def cholesky_solve(n, M, b, W, lanes):
 
 
 @register_jitable(**JIT)
-def forward_dynamics(pa, mdh, n, q, qd, tau, qdd, zero, M, W, lanes):
+def forward_dynamics(pa, mdh, n, q, qd, tau, qdd, zero, M, W, lanes, friction=1.0):
     """``qdd = M(q)^-1 (tau - C qd - G - F)`` into ``qdd`` by RNEA (bias) + CRBA +
-    Cholesky.  ``zero`` is an ``(n, lanes)`` array of zeros (the bias pass's qdd)."""
-    rnea(pa, mdh, n, q, qd, zero, 1.0, 1.0, qdd, W, lanes)
+    Cholesky.  ``zero`` is an ``(n, lanes)`` array of zeros (the bias pass's qdd);
+    ``friction`` 0.0 leaves F out (exact when the arm has none: see
+    :func:`has_friction`)."""
+    rnea(pa, mdh, n, q, qd, zero, 1.0, friction, qdd, W, lanes)
     for i in range(n):
         for c in lanes:
             qdd[i, c] = tau[i, c] - qdd[i, c]

@@ -1,12 +1,14 @@
 """Control laws: one short file each; gains are frozen, validated data and controller
 memory is an explicit state passed in and returned.
 
-``sliding`` gives a law written outside ltsmc the shared pieces (switching functions,
-error integral, the n-joint tails through the nominal model); see ``docs/controllers.md``
-and ``examples/own_law/``.
+``interface`` is the law interface every n-joint law is written in, shipped or a user's:
+the named context, gains, model workspace and diagnostics, switching functions by name and
+the tails through the nominal model; see ``docs/controllers.md`` and ``examples/own_law/``.
+``sliding`` keeps the older per-lane pieces (laws written in that form still run).
 """
 
 from . import _sliding as sliding
+from . import interface
 from .adaptive_smc import AdaptiveSMC
 from .base import Controller, ControlOutput
 from .computed_torque import ComputedTorque
@@ -15,4 +17,4 @@ from .smc import SMC
 from .super_twisting import SuperTwisting
 
 __all__ = ["Controller", "ControlOutput", "SMC", "LTSMC", "ComputedTorque", "SuperTwisting",
-           "AdaptiveSMC", "sliding"]
+           "AdaptiveSMC", "sliding", "interface"]

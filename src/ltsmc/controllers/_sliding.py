@@ -19,7 +19,7 @@ from numba.extending import register_jitable
 
 from .._validation import choice, nonneg, per_joint, positive
 
-from ..arms import _rbd as R
+from . import interface as _li
 from ..models import _puma560_formulas as F
 
 # Codes of the discrete options (parsed once from names at the edge).
@@ -46,22 +46,8 @@ def validate_sliding_gains(obj) -> None:
     choice("integral", obj.integral, tuple(INTEGRAL))
 
 
-@register_jitable(**JIT)
-def psi(code, s, phi, allow_tanh):
-    """Switching function: sign(s) (sign(0) = 0), sat(s/phi) or tanh(s/phi)."""
-    if code == 0:
-        return np.sign(s)
-    if code == 1 or not allow_tanh:
-        return np.minimum(np.maximum(s / phi, -1.0), 1.0)
-    return np.tanh(s / phi)
-
-
-@register_jitable(**JIT)
-def integrate_error(code, i_prev, e, dt):
-    """Error integral updated with the current sample: ``I + e dt`` or the running sum."""
-    if code == 1:
-        return i_prev + e
-    return i_prev + e * dt
+psi = _li.switch                    # switching function (SIGN, SAT, TANH)
+integrate_error = _li.integrate_error
 
 
 @register_jitable(**JIT)
@@ -118,60 +104,28 @@ def sliding_output(ph, q, qd, a0, a1, a2, r0, r1, r2, s0, s1, s2, k0, k1, k2, ac
 # paper's explicit PUMA model (n = 3, ``ph`` its constants), so that a law written in this
 # n-joint form also runs on the paper's benchmark.  A law writes the per-joint desired
 # acceleration A, robust term RB and sliding variable S, then calls a tail below.
-EXPLICIT = -1
+EXPLICIT = _li.EXPLICIT
 
+# The per-lane tails of the older law form (15 positional arguments, one lane ``l``),
+# kept so that laws written in it still run: each is the interface's call on lane (l,).
 @register_jitable(**JIT)
 def model_torque_n(nm, q, qd, accel_units, tau, l):
-    """``tau = M^ A + N^ + RB`` (torque units) or ``M^ (A + RB) + N^`` (acceleration
-    units) in one RNEA call, branch-free as :func:`model_torque`; leaves the link
-    transforms in W for a following CRBA."""
-    mdh, n, ph, W, A, RB, S, T, M = nm
-    u = 1.0 * accel_units
-    for i in range(n):
-        T[i, l] = A[i, l] + u * RB[i, l]
-    if mdh == EXPLICIT:
-        W[0, 0, l], W[0, 1, l] = q[1, l], q[2, l]      # for lyapunov_n's mass matrix
-        t = terms(ph, l, q[1, l], q[2, l])
-        n0, n1, n2 = bias(t, qd[0, l], qd[1, l], qd[2, l])
-        m0, m1, m2 = mass_times(t, T[0, l], T[1, l], T[2, l])
-        tau[0, l], tau[1, l], tau[2, l] = m0 + n0, m1 + n1, m2 + n2
-    else:
-        R.rnea(ph, mdh, n, q, qd, T, 1.0, 1.0, tau, W, (l,))
-    v = 1.0 - u
-    for i in range(n):
-        tau[i, l] = tau[i, l] + v * RB[i, l]
+    """:func:`ltsmc.controllers.interface.model_torque` on lane ``l``."""
+    _li.torque_of(nm, q, qd, tau, accel_units, (l,))
 
 
 @register_jitable(**JIT)
 def lyapunov_n(nm, dg, at, l):
-    """``V = 1/2 S^T M^ S`` into ``dg[at, l]`` (CRBA; needs the transforms in W, i.e.
-    :func:`model_torque_n` first)."""
-    mdh, n, ph, W, A, RB, S, T, M = nm
-    if mdh == EXPLICIT:
-        t = terms(ph, l, W[0, 0, l], W[0, 1, l])
-        M[0, 0, l], M[0, 1, l], M[0, 2, l] = t[0], t[1], t[2]
-        M[1, 0, l], M[1, 1, l], M[1, 2, l] = t[1], t[3], t[4]
-        M[2, 0, l], M[2, 1, l], M[2, 2, l] = t[2], t[4], t[5]
-    else:
-        R.crba(ph, n, M, W, (l,))
-    v = 0.0 * S[0, l]
-    for i in range(n):
-        for j in range(n):
-            v = v + S[i, l] * M[i, j, l] * S[j, l]
-    dg[at, l] = 0.5 * v
+    """``V = 1/2 S^T M^ S`` into ``dg[at, l]`` (after :func:`model_torque_n`)."""
+    _li.mass_matrix(nm, (l,))
+    _li.lyapunov(nm, dg[at:at + 1], (l,))
 
 
 @register_jitable(**JIT)
 def sliding_output_n(nm, q, qd, g, k_off, accel_units, tau, dg, l):
-    """The common tail of the sliding laws on n joints: torque as :func:`model_torque_n`;
-    diagnostics ``S`` (dg[0:n]), ``V`` (dg[n]) and the reaching rate of the switching
-    gains ``g[k_off:k_off + n]`` (dg[n+1:2n+1], as :func:`reach_rate`)."""
-    mdh, n, ph, W, A, RB, S, T, M = nm
-    model_torque_n(nm, q, qd, accel_units, tau, l)
-    for i in range(n):
-        dg[i, l] = S[i, l]
-    lyapunov_n(nm, dg, n, l)
-    u = 1.0 * accel_units
-    for i in range(n):
-        k = g[k_off + i, l]
-        dg[n + 1 + i, l] = u * k + (1.0 - u) * (k / M[i, i, l])
+    """:func:`ltsmc.controllers.interface.sliding_output` on lane ``l``: diagnostics ``S``
+    (dg[0:n]), ``V`` (dg[n]) and the reaching rate of the switching gains
+    ``g[k_off:k_off + n]`` (dg[n+1:2n+1])."""
+    n = nm[1]
+    _li.sliding_tail(nm, q, qd, tau, g[k_off:k_off + n], accel_units, dg[0:n], dg[n:n + 1],
+                     dg[n + 1:2 * n + 1], (l,))

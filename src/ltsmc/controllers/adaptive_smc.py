@@ -17,6 +17,7 @@ from numba.extending import register_jitable
 from .._validation import ParameterError, per_joint, positive
 from ..models import Puma560
 from . import _sliding as sl
+from . import interface as li
 from .base import Controller
 
 _LAM, _GAM, _PHI, _K0, _KMAX = 0, 1, 2, 3, 4      # blocks of n per-joint values
@@ -49,22 +50,36 @@ def adaptive_smc_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_
 
 
 @register_jitable(**sl.JIT)
-def adaptive_smc_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """Adaptive-gain SMC on an n-joint arm (nominal model ``nm``, see ``_sliding``); the
-    reaching-rate diagnostic uses the adapted gain, as on the PUMA."""
-    n = nm[1]
-    A, RB, S = nm[4], nm[5], nm[6]
-    for i in range(n):
-        k, s, a, rob = _ad_joint(g, n, i, dt, q, qd, r, rd, rdd, st, l)
-        sn[i, l], S[i, l], A[i, l], RB[i, l] = k, s, a, rob
-        dg[2 * n + 1 + i, l] = k
-    sl.model_torque_n(nm, q, qd, 0, tau, l)
-    mdh, nn, ph, W, A, RB, S, T, M = nm
-    for i in range(n):
-        dg[i, l] = S[i, l]
-    sl.lyapunov_n(nm, dg, n, l)
-    for i in range(n):
-        dg[n + 1 + i, l] = sn[i, l] / M[i, i, l]
+def adaptive_smc_law_n(c, g, m, d, lanes):
+    """Adaptive-gain SMC on any arm (the law interface): ``S = lam e + ed``; outside the
+    boundary layer ``K <- min(K + gamma |S| dt, K_max)``; ``tau = M^ (qdd_d + lam ed) + N^ +
+    K sat(S / phi)``; the reaching-rate diagnostic uses the adapted gain, as on the PUMA."""
+    for i in range(c.n):
+        for l in lanes:
+            e = c.r[i] - c.q[i, l]
+            ed = c.rd[i] - c.qd[i, l]
+            lam = g.lam[i, l]
+            phi = g.phi[i, l]
+            s = lam * e + ed
+            a_s = np.abs(s)
+            grow = a_s > phi              # dead zone: adapt only outside the boundary layer
+            k_prev = c.st[i, l]
+            k = k_prev + grow * (np.minimum(k_prev + g.gamma[i, l] * a_s * c.dt,
+                                            g.K_max[i, l]) - k_prev)
+            c.sn[i, l] = k
+            m.S[i, l] = s
+            m.A[i, l] = c.rdd[i] + lam * ed
+            m.RB[i, l] = k * li.switch(li.SAT, s, phi, False)
+            d.K_hat[i, l] = k
+    li.model_torque(m, c, 0, lanes)
+    for i in range(c.n):
+        for l in lanes:
+            d.S[i, l] = m.S[i, l]
+    li.mass_matrix(m, lanes)
+    li.lyapunov(m, d.V, lanes)
+    for i in range(c.n):
+        for l in lanes:
+            d.eta[i, l] = c.sn[i, l] / m.M[i, i, l]
 
 
 @dataclass(frozen=True)

@@ -188,8 +188,9 @@ class Controller:
         dg = np.empty((batch, self.diagnostics_size()))
         if getattr(self.model, "description", None) is not None:      # a generic arm
             from ..engine_arm import nominal
-            law, nm = type(self).law_n, nominal(self.model.description.mdh, n,
-                                                np.asarray(self.model.params), batch)
+            from .interface import law_layouts, positional
+            law = positional(type(self).law_n, law_layouts(self))
+            nm = nominal(self.model.description.mdh, n, np.asarray(self.model.params), batch)
         else:
             law, nm = type(self).law, self.model.params[:, None]
         law(self.options(), self.gains_vector()[:, None], nm, dt, bn(q).T, bn(qd).T,

@@ -13,6 +13,7 @@ from numba.extending import register_jitable
 from .._validation import per_joint, positive
 from ..models import Puma560
 from . import _sliding as sl
+from . import interface as li
 from .base import Controller
 
 
@@ -28,14 +29,14 @@ def computed_torque_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, all
 
 
 @register_jitable(**sl.JIT)
-def computed_torque_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """Computed torque on an n-joint arm: ``tau = RNEA(q, qd, qdd_d + Kv ed + Kp e)``."""
-    n = nm[1]
-    A, RB = nm[4], nm[5]
-    for i in range(n):
-        A[i, l] = rdd[i] + g[n + i, l] * (rd[i] - qd[i, l]) + g[i, l] * (r[i] - q[i, l])
-        RB[i, l] = 0.0 * A[i, l]
-    sl.model_torque_n(nm, q, qd, 0, tau, l)
+def computed_torque_law_n(c, g, m, d, lanes):
+    """Computed torque on any arm: ``tau = M^ (qdd_d + Kv ed + Kp e) + N^`` (one RNEA)."""
+    for i in range(c.n):
+        for l in lanes:
+            m.A[i, l] = (c.rdd[i] + g.Kv[i, l] * (c.rd[i] - c.qd[i, l])
+                         + g.Kp[i, l] * (c.r[i] - c.q[i, l]))
+            m.RB[i, l] = 0.0 * m.A[i, l]
+    li.model_torque(m, c, 0, lanes)
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ from numba.extending import register_jitable
 from .._validation import ParameterError, choice, finite, per_joint, positive
 from ..models import Puma560
 from . import _sliding as sl
+from . import interface as li
 from .base import Controller
 
 # gains: blocks of n per-joint values (lam, K, K_D, phi), then K_alpha, alpha_lo, alpha_hi,
@@ -43,10 +44,9 @@ ALPHA_ON = {"surface": 0, "boundary-layer": 1}
 
 
 @register_jitable(**sl.JIT)
-def _alpha(o, g, n, i, a, l, allow_tanh):
-    lo = g[4 * n + 1, l]
-    hi = g[4 * n + 2, l]
-    law = o[_LAW]
+def alpha_of(law, a, lo, hi, k_alpha, step, allow_tanh):
+    """The tuning factor alpha of the error measure ``a = K_alpha e + ed + K_alpha^2 I / 2``
+    (spec §2.2) under the alpha law ``law`` (:data:`ALPHA_LAWS`), bounds ``lo, hi``."""
     if law == 0:
         return np.minimum(np.maximum(np.abs(a), lo), hi)
     if law == 1:
@@ -54,9 +54,14 @@ def _alpha(o, g, n, i, a, l, allow_tanh):
     if law == 4:
         return a + 0.0 * lo        # the literal eq. 41: alpha = a, no bound
     if law == 2 or not allow_tanh:
-        return np.minimum(np.maximum(np.abs(a) / (g[4 * n, l] * g[4 * n + 3 + i, l]), lo),
-                          hi)
+        return np.minimum(np.maximum(np.abs(a) / (k_alpha * step), lo), hi)
     return lo + (hi - lo) * np.tanh(np.abs(a))
+
+
+@register_jitable(**sl.JIT)
+def _alpha(o, g, n, i, a, l, allow_tanh):
+    return alpha_of(o[_LAW], a, g[4 * n + 1, l], g[4 * n + 2, l], g[4 * n, l],
+                    g[4 * n + 3 + i, l], allow_tanh)
 
 
 @register_jitable(**sl.JIT)
@@ -93,17 +98,38 @@ def ltsmc_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
 
 
 @register_jitable(**sl.JIT)
-def ltsmc_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """LTSMC on an n-joint arm (nominal model ``nm``, see ``_sliding``)."""
-    n = nm[1]
-    A, RB, S = nm[4], nm[5], nm[6]
-    for i in range(n):
-        integral, alpha, lam_t, s, acc, rob = _ltsmc_joint(o, g, n, i, dt, q, qd, r, rd, rdd,
-                                                           st, l, allow_tanh)
-        sn[i, l], S[i, l], A[i, l], RB[i, l] = integral, s, acc, rob
-        dg[2 * n + 1 + i, l] = alpha
-        dg[3 * n + 1 + i, l] = lam_t
-    sl.sliding_output_n(nm, q, qd, g, _K * n, o[_UNITS], tau, dg, l)
+def ltsmc_law_n(c, g, m, d, lanes):
+    """LTSMC on any arm (the law interface, :mod:`ltsmc.controllers.interface`):
+
+        alpha = alpha_law(K_alpha e + ed + K_alpha^2 I / 2)
+        lam_t = lam alpha (or phi_t = phi alpha on the boundary layer), S = lam_t e + ed
+        tau = M^ (qdd_d + lam_t ed) + N^ + K psi(S / phi_t) + K_D S
+    """
+    for i in range(c.n):
+        for l in lanes:
+            e = c.r[i] - c.q[i, l]
+            ed = c.rd[i] - c.qd[i, l]
+            integral = li.integrate_error(c.o[_INTEG], c.st[i, l], e, c.dt)
+            ka = g.K_alpha[0, l]
+            alpha = alpha_of(c.o[_LAW], ka * e + ed + 0.5 * ka * ka * integral,
+                             g.alpha_bounds[0, l], g.alpha_bounds[1, l], ka,
+                             g.step_size[i, l], c.allow_tanh)
+            lam = g.lam[i, l]
+            phi = g.phi[i, l]
+            if c.o[_ON] == 0:
+                lam_t = lam * alpha
+            else:
+                lam_t = lam + 0.0 * alpha
+                phi = phi * alpha
+            s = lam_t * e + ed
+            c.sn[i, l] = integral
+            m.S[i, l] = s
+            m.A[i, l] = c.rdd[i] + lam_t * ed
+            m.RB[i, l] = (g.K[i, l] * li.switch(c.o[_SW], s, phi, c.allow_tanh)
+                          + g.K_D[i, l] * s)
+            d.alpha[i, l] = alpha
+            d.lambda_tune[i, l] = lam_t
+    li.sliding_output(m, c, g.K, c.o[_UNITS], d.S, d.V, d.eta, lanes)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from numba.extending import register_jitable
 from .._validation import choice
 from ..models import Puma560
 from . import _sliding as sl
+from . import interface as li
 from .base import Controller
 
 # layout of the gains vector (blocks of n per-joint values) and of the options tuple
@@ -61,14 +62,26 @@ def smc_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
 
 
 @register_jitable(**sl.JIT)
-def smc_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """SMC on an n-joint arm (nominal model ``nm``, see ``_sliding``)."""
-    n = nm[1]
-    A, RB, S = nm[4], nm[5], nm[6]
-    for i in range(n):
-        sn[i, l], S[i, l], A[i, l], RB[i, l] = _smc_joint(o, g, n, i, dt, q, qd, r, rd, rdd,
-                                                          st, l, allow_tanh)
-    sl.sliding_output_n(nm, q, qd, g, _K * n, o[_UNITS], tau, dg, l)
+def smc_law_n(c, g, m, d, lanes):
+    """SMC on any arm (the law interface, :mod:`ltsmc.controllers.interface`):
+
+        S = lam e + ed + (lam/2)^2 I  (PID surface; PD without I)
+        tau = M^ (qdd_d + lam ed + (lam/2)^2 e) + N^ + K psi(S / phi) + K_D S
+    """
+    for i in range(c.n):
+        for l in lanes:
+            e = c.r[i] - c.q[i, l]
+            ed = c.rd[i] - c.qd[i, l]
+            integral = li.integrate_error(c.o[_INTEG], c.st[i, l], e, c.dt)
+            lam = g.lam[i, l]
+            k_i = 0.25 * lam * lam * c.o[_SURF]   # (lam/2)^2 for the PID surface, 0 for PD
+            s = lam * e + ed + k_i * integral
+            c.sn[i, l] = integral
+            m.S[i, l] = s
+            m.A[i, l] = c.rdd[i] + lam * ed + k_i * e
+            m.RB[i, l] = (g.K[i, l] * li.switch(c.o[_SW], s, g.phi[i, l], c.allow_tanh)
+                          + g.K_D[i, l] * s)
+    li.sliding_output(m, c, g.K, c.o[_UNITS], d.S, d.V, d.eta, lanes)
 
 
 @dataclass(frozen=True)

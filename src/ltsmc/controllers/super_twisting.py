@@ -24,6 +24,7 @@ from numba.extending import register_jitable
 from .._validation import per_joint, positive
 from ..models import Puma560
 from . import _sliding as sl
+from . import interface as li
 from .base import Controller
 
 _LAM, _K1, _K2 = 0, 1, 2      # blocks of n per-joint values
@@ -57,17 +58,28 @@ def super_twisting_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allo
 
 
 @register_jitable(**sl.JIT)
-def super_twisting_law_n(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """Super-twisting on an n-joint arm (nominal model ``nm``, see ``_sliding``)."""
-    n = nm[1]
-    A, RB, S = nm[4], nm[5], nm[6]
-    for i in range(n):
-        z, s, a = _st_joint(g, n, i, dt, q, qd, r, rd, rdd, st, l)
-        sn[i, l], S[i, l], A[i, l], RB[i, l] = z, s, a, 0.0 * a
-        dg[i, l] = s
-        dg[n + 1 + i, l] = z
-    sl.model_torque_n(nm, q, qd, 0, tau, l)
-    sl.lyapunov_n(nm, dg, n, l)
+def super_twisting_law_n(c, g, m, d, lanes):
+    """Super-twisting on any arm (the law interface): ``S = lam e + ed``,
+    ``z <- z + k2 sign(S) dt``, ``tau = M^ (qdd_d + lam ed + k1 sqrt|S| sign(S) + z) + N^``."""
+    for i in range(c.n):
+        for l in lanes:
+            e = c.r[i] - c.q[i, l]
+            ed = c.rd[i] - c.qd[i, l]
+            lam = g.lam[i, l]
+            s = lam * e + ed
+            sg = np.sign(s)
+            z = c.st[i, l] + g.k2[i, l] * sg * c.dt
+            v = g.k1[i, l] * np.sqrt(np.abs(s)) * sg + z
+            a = c.rdd[i] + lam * ed + v
+            c.sn[i, l] = z
+            m.S[i, l] = s
+            m.A[i, l] = a
+            m.RB[i, l] = 0.0 * a
+            d.S[i, l] = s
+            d.z[i, l] = z
+    li.model_torque(m, c, 0, lanes)
+    li.mass_matrix(m, lanes)
+    li.lyapunov(m, d.V, lanes)
 
 
 @dataclass(frozen=True)
