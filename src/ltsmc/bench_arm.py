@@ -109,8 +109,9 @@ def run_arm_bench(name: str, states: int = 4000, repeat: int = 3,
                                 f.name: getattr(sc.controller, f.name)
                                 for f in fields(sc.controller) if f.init}))):
             run = replace(sc, controller=ctrl)
-            run.replace({"simulation.batch": 2, "simulation.duration": 0.1}).run_metrics(
-                threads=threads)                               # compile / cache load
+            # compile / load from the cache on the same batch (a 2-run warm-up once left
+            # the user law's timed run compiling a second specialisation: 52 s, not 13 s)
+            run.replace({"simulation.duration": 0.1}).run_metrics(threads=threads)
             t0 = time.perf_counter()
             run.run_metrics(threads=threads)
             rows[label] = time.perf_counter() - t0

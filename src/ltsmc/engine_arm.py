@@ -16,6 +16,7 @@ Both fill the same output arrays; without friction they agree to the last bit.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from contextlib import nullcontext
 from pathlib import Path
@@ -287,7 +288,11 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
     return block_loop
 
 
+@functools.lru_cache(maxsize=None)
 def _digest() -> str:
+    """Hash of the kernel's source files, read once per process, when this module is
+    imported (the code the process runs): a file edited while a process runs must not
+    put that process's kernels under the new code's key."""
     root = Path(__file__).resolve().parent
     h = hashlib.sha1(numba.__version__.encode())
     h.update(" ".join(_LLVM_OPTIONS).encode())
@@ -313,6 +318,7 @@ _LLVM_DEFAULTS = engine._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
                                           "-unroll-threshold=300")
 
 _kernels: dict = {}
+_digest()                   # at import: see its docstring
 
 
 def _law_source_key(law_n) -> bytes | None:
