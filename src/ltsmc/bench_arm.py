@@ -109,9 +109,11 @@ def run_arm_bench(name: str, states: int = 4000, repeat: int = 3,
                                 f.name: getattr(sc.controller, f.name)
                                 for f in fields(sc.controller) if f.init}))):
             run = replace(sc, controller=ctrl)
-            # compile / load from the cache on the same batch (a 2-run warm-up once left
-            # the user law's timed run compiling a second specialisation: 52 s, not 13 s)
-            run.replace({"simulation.duration": 0.1}).run_metrics(threads=threads)
+            # compile / load from the cache: a short run of the same law (Scenario.replace
+            # rebuilds the controller from the table, i.e. the shipped SMC, so the law is
+            # put back; without it the user law's timed run included its compile)
+            replace(sc.replace({"simulation.duration": 0.1}), controller=ctrl).run_metrics(
+                threads=threads)
             t0 = time.perf_counter()
             run.run_metrics(threads=threads)
             rows[label] = time.perf_counter() - t0
