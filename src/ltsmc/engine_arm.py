@@ -51,13 +51,19 @@ def is_shipped(controller) -> bool:
     return any(law_n is f for f in SHIPPED_LAWS_N)
 
 
+def friction_flag(mdh: int, params: np.ndarray, n: int) -> float:
+    """1.0 when a model's joint friction must be evaluated, 0.0 when it has none (left
+    out, exactly); the explicit PUMA model carries its own friction switch."""
+    return 1.0 if mdh == EXPLICIT or R.has_friction(params, n) else 0.0
+
+
 def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> li.Model:
     """The nominal-model workspace the n-joint laws receive (``interface.Model``)."""
     return li.Model(mdh, n, np.ascontiguousarray(np.broadcast_to(ph[:, None],
                                                                  (ph.size, lanes))),
                     np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
                     np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)),
-                    1.0 if mdh == EXPLICIT or R.has_friction(ph, n) else 0.0)
+                    friction_flag(mdh, ph, n))
 
 
 @register_jitable(error_model="numpy")
@@ -127,7 +133,7 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     M = np.zeros((n, n, n_runs))
     Z = np.zeros((n, n_runs))
 
-    pf = 1.0 if mdh == EXPLICIT or R.has_friction(P, n) else 0.0
+    pf = friction_flag(mdh, P, n)
 
     def advance(q, qd, u):
         _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (slice(None),), fr, pf)
@@ -413,8 +419,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     shape = (int(n), int(mdh), int(nom_mdh), int(P.shape[1]), int(ph.size), int(G.shape[1]),
              int(st0.shape[1]), int(DG.shape[2]),
              # friction left out of the plant / the model where neither has any (exact)
-             1.0 if mdh == EXPLICIT or R.has_friction(P, n) else 0.0,
-             1.0 if nom_mdh == EXPLICIT or R.has_friction(ph, n) else 0.0, bool(tanh))
+             friction_flag(mdh, P, n), friction_flag(nom_mdh, ph, n), bool(tanh))
     kernel, folder = kernel_for(law_n, shape, layouts)
     call = (o, G, ph, P, mdh, n, *rest, *margs)
     empty = np.empty((0, 0, 0))
