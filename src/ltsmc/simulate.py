@@ -279,17 +279,18 @@ def _is_user_law_n(controller) -> bool:
 
 
 def probe_law(controller, attr: str, o, G, nominal, n: int, dt: float, R, RD, RDD, st0,
-              n_dg: int) -> bool:
+              n_dg: int, detect_tanh: bool = False) -> bool:
     """One control sample of the law ``type(controller).<attr>`` in numpy on one run with
     the declared widths: the compiled engines do not check bounds, so a law that writes
     more diagnostics, state or torque entries than it declares must fail here, clearly,
     not corrupt memory there.  ``nominal`` is the law's model argument for one lane.
 
-    Returns whether the law, with these options, reaches ``tanh`` through its
+    With ``detect_tanh`` (a law that declares nothing about tanh: a user's), returns
+    whether the law, with these options, reaches ``tanh`` through its
     ``allow_tanh`` switch: a second sample off the reference (every sliding variable
     nonzero, where tanh and sat differ) is run with tanh allowed and not; equal outputs
     mean the compiled engine may leave tanh out (a libm call that keeps the law's lane
-    loops scalar) exactly."""
+    loops scalar) exactly.  Without, returns False."""
     from .controllers import interface as li
     cls = type(controller)
     layouts = li.law_layouts(controller)
@@ -313,6 +314,8 @@ def probe_law(controller, attr: str, o, G, nominal, n: int, dt: float, R, RD, RD
             "controller", f"{cls.__qualname__}.{attr} uses a name it does not declare "
             f"({err}); gains: {[k for k, _ in layouts[0]]}, diagnostics: "
             f"{[k for k, _ in layouts[1]]}", show_value=False) from None
+    if not detect_tanh:
+        return False
     off = (0.1 + 0.05 * np.arange(n))[:, None]
     outs = []
     for allow in (True, False):

@@ -121,9 +121,11 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         raise ParameterError("controller", f"{type(controller).__qualname__} has no n-joint "
                              "law (law_n); it runs on the PUMA 560 model only",
                              show_value=False)
+    shipped = engine_arm.is_shipped(controller)
     reaches_tanh = probe_law(controller, "law_n", opts, G, engine_arm.nominal(nom_mdh, n, ph,
                                                                             1),
-                             n, control_dt, R, RD, RDD, st0, controller.diagnostics_size())
+                             n, control_dt, R, RD, RDD, st0, controller.diagnostics_size(),
+                             detect_tanh=not shipped)
     if threads is None:
         threads = min(os.cpu_count() or 1, n_runs)
     meta = {"controller": type(controller).__name__, "gains": controller.describe(),
@@ -185,8 +187,8 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                             keep_tau=keep_tau, threads=threads,
                             name=f"{type(controller).__qualname__}.law_n",
                             # a shipped law declares it; a user law is probed
-                            tanh=bool(controller.needs_tanh()) if engine_arm.is_shipped(
-                                controller) else reaches_tanh, on_done=on_done,
+                            tanh=bool(controller.needs_tanh()) if shipped else reaches_tanh,
+                            on_done=on_done,
                             layouts=layouts)
         fail = out[5]
         m = None
