@@ -317,3 +317,36 @@ def test_shipped_arm_files_are_installed_as_package_data():
     data = tomllib.loads((root / "pyproject.toml").read_text())
     assert "shipped/*.toml" in data["tool"]["setuptools"]["package-data"]["ltsmc.arms"]
     assert len(arms.shipped_arms()) == 4
+
+
+_PARAMS_DIGEST = """
+import hashlib
+from ltsmc import arms
+from ltsmc.arms.description import lock_joints
+h = hashlib.sha1()
+for name in ("panda", "puma560-6", "planar-2"):
+    d = arms.load(name).description
+    h.update(d.params().tobytes())
+    k = min(3, d.n - 1)
+    h.update(lock_joints(d, k, [0.3, -0.2, 0.5, 0.1][:d.n - k]).params().tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_arm_parameters_do_not_depend_on_the_machines_blas():
+    """The parameter vector is the same bits whichever BLAS kernels the CPU selects (the
+    Panda's chattering SMC turns a last-bit difference into millimetres: the golden
+    trajectories need the same bits on every machine).  OpenBLAS's Prescott kernels run on
+    every x86-64 CPU and sum differently from the default ones."""
+    import os
+    import platform
+    import subprocess
+    import sys
+    if platform.machine() not in ("x86_64", "AMD64"):
+        pytest.skip("OPENBLAS_CORETYPE=Prescott is an x86-64 kernel set")
+    out = []
+    for core in ("", "Prescott"):
+        env = {**os.environ, "OPENBLAS_CORETYPE": core}
+        out.append(subprocess.run([sys.executable, "-c", _PARAMS_DIGEST], env=env,
+                                  capture_output=True, text=True, check=True).stdout)
+    assert out[0] == out[1] and len(out[0]) == 41

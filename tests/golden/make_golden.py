@@ -4,6 +4,7 @@ Run from the repository root with the code whose results are to be pinned::
 
     python tests/golden/make_golden.py                 # rewrite the whole file
     python tests/golden/make_golden.py --append NAME   # pin a newly shipped scenario
+    python tests/golden/make_golden.py --repin NAME "why"   # pin one case anew
 
 Each case is a shipped scenario (optionally with dotted-key changes), simulated for the
 listed runs with the reference (numpy) engine; the file keeps q, qd and tau of every
@@ -12,7 +13,9 @@ both engines of the current code against it.
 
 Scenarios shipped after the pin (cases with an ``added_at`` commit) were appended with the
 reference engine of that commit (``--append``), so that they too are pinned from then on;
-the cases pinned first keep the values of the commit named at the top of the file.  A
+the cases pinned first keep the values of the commit named at the top of the file.  A case
+pinned anew (``--repin``, only for a reason that is not a change of result: e.g. inputs
+that depended on the machine) keeps its ``repinned_at`` commit and the reason.  A
 scenario shorter than the last named time keeps its own ``times`` (those it reaches).
 """
 
@@ -86,7 +89,17 @@ def _commit() -> str:
 
 def main(argv: list[str]) -> None:
     path = HERE / "trajectories.json"
-    if argv[:1] == ["--append"]:
+    if argv[:1] == ["--repin"]:
+        out = json.loads(path.read_text())
+        name, why = argv[1], " ".join(argv[2:])
+        if not why:
+            raise SystemExit("--repin NAME REASON: say why the pinned values change")
+        old = out["cases"][name]
+        keep = {k: v for k, v in old.items() if k not in ("q", "qd", "tau", "times")}
+        out["cases"][name] = {**keep, **pin(old["base"], old["changes"], old["runs"]),
+                              "repinned_at": _commit(), "repin_reason": why}
+        print(name, flush=True)
+    elif argv[:1] == ["--append"]:
         out = json.loads(path.read_text())
         for name in argv[1:]:
             out["cases"][name] = {**pin(name, {}, [0, 1]), "added_at": _commit()}

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 from .._validation import ParameterError, read_toml
 from . import _rbd as R
+from ._fixed import dot, inverse_transform, matmul, matvec, rotate_inertia
 
 __all__ = ["Link", "ArmDescription", "read_arm_file", "lock_joints", "MAX_JOINTS"]
 
@@ -180,7 +181,7 @@ class ArmDescription:
             c = np.array(ln.com)
             m = ln.mass
             p[k + R.HX:k + R.HX + 3] = m * c
-            ibar = ln.inertia_matrix() + m * (c @ c * np.eye(3) - np.outer(c, c))
+            ibar = ln.inertia_matrix() + m * (dot(c, c) * np.eye(3) - np.outer(c, c))
             p[k + R.IXX:k + R.IXX + 6] = [ibar[0, 0], ibar[1, 1], ibar[2, 2], ibar[0, 1],
                                           ibar[1, 2], ibar[0, 2]]
             if self.convention == "urdf":
@@ -219,7 +220,7 @@ def combine_inertia(parts: list[tuple[float, NDArray, NDArray]]
     inertia = np.zeros((3, 3))
     for m, c, ic in parts:
         r = c - com
-        inertia += ic + m * (r @ r * np.eye(3) - np.outer(r, r))
+        inertia += ic + m * (dot(r, r) * np.eye(3) - np.outer(r, r))
     return mass, com, inertia
 
 
@@ -288,14 +289,15 @@ def lock_joints(desc: ArmDescription, keep: int, angles: list[float] | None = No
         q[keep:] = np.asarray(angles, dtype=np.float64)
     poses = Arm(desc).link_poses(q)
     base = poses[keep - 1]
-    inv = np.linalg.inv(base)
+    inv = inverse_transform(base)
     last = desc.links[keep - 1]
     parts = [(last.mass, np.array(last.com), last.inertia_matrix())]
     for j in range(keep, n):
         ln = desc.links[j]
-        T = inv @ poses[j]
+        T = matmul(inv, poses[j])
         Rj, pj = T[:3, :3], T[:3, 3]
-        parts.append((ln.mass, Rj @ np.array(ln.com) + pj, Rj @ ln.inertia_matrix() @ Rj.T))
+        parts.append((ln.mass, matvec(Rj, ln.com) + pj,
+                      rotate_inertia(Rj, ln.inertia_matrix())))
     mass, com, inertia = combine_inertia(parts)
     merged = Link(name=last.name, a=last.a, alpha=last.alpha, d=last.d, offset=last.offset,
                   mass=mass, com=tuple(com), inertia=(inertia[0, 0], inertia[1, 1],

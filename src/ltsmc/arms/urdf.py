@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .._validation import ParameterError
+from ._fixed import matmul, matvec, rotate_inertia
 from .description import ArmDescription, Link, combine_inertia
 
 __all__ = ["read_urdf"]
@@ -56,7 +57,7 @@ def _inertial(link, where: str, required: bool):
         raise ParameterError(where, f"link {link.name!r} has an inertia tensor that is not "
                              "positive definite", np.round(Ic, 6).tolist())
     R = T[:3, :3]
-    return m, T[:3, 3].copy(), R @ Ic @ R.T
+    return m, T[:3, 3].copy(), rotate_inertia(R, Ic)
 
 
 def _chain(robot, base: str | None, tip: str | None, where: str) -> list:
@@ -125,7 +126,7 @@ def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | No
     out: list[dict] = []
     pending = np.eye(4)      # transform from the last moving link frame (or base) so far
     for j in joints:
-        T = pending @ _origin(j)
+        T = matmul(pending, _origin(j))
         child = links[j.child]
         if j.type in MOVING:
             axis = (0.0, 0.0, 1.0) if j.axis is None else tuple(float(a) for a in j.axis)
@@ -145,7 +146,7 @@ def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | No
             if inert is not None and out:
                 m, c, ic = inert
                 R, p = T[:3, :3], T[:3, 3]
-                out[-1]["parts"].append((m, R @ c + p, R @ ic @ R.T))
+                out[-1]["parts"].append((m, matvec(R, c) + p, rotate_inertia(R, ic)))
         else:
             raise ParameterError(where, f"joint {j.name!r} is {j.type!r}: only revolute, "
                                  "continuous and fixed joints are supported",
