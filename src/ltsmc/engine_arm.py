@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -51,10 +52,15 @@ def is_shipped(controller) -> bool:
     return any(law_n is f for f in SHIPPED_LAWS_N)
 
 
-def friction_flag(mdh: int, params: np.ndarray, n: int) -> float:
+def friction_flag(mdh: int, params: np.ndarray, n: int, fr: np.ndarray | None = None
+                  ) -> float:
     """1.0 when a model's joint friction must be evaluated, 0.0 when it has none (left
-    out, exactly); the explicit PUMA model carries its own friction switch."""
-    return 1.0 if mdh == EXPLICIT or R.has_friction(params, n) else 0.0
+    out, exactly): an arm's is in its parameters; the explicit PUMA plant's is ``fr``
+    (``ltsmc.friction``, on when ``fr[0]`` is set; the controller's explicit model has
+    none)."""
+    if mdh == EXPLICIT:
+        return 1.0 if fr is not None and fr[0] != 0.0 else 0.0
+    return 1.0 if R.has_friction(params, n) else 0.0
 
 
 def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> li.Model:
@@ -67,16 +73,31 @@ def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> li.Model:
 
 
 @register_jitable(error_model="numpy")
+def _explicit_rows(P, Y1, Y2, W0, W1, W2, U0, U1, U2, A0, A1, A2, lanes):
+    """The explicit PUMA's forward dynamics on ``lanes``, on 1-D rows (the form LLVM
+    vectorises: on 2-D views of the block buffer this loop stayed scalar)."""
+    for c in lanes:
+        A0[c], A1[c], A2[c] = engine._accel(P, c, Y1[c], Y2[c], W0[c], W1[c], W2[c], U0[c],
+                                            U1[c], U2[c])
+
+
+@register_jitable(error_model="numpy")
 def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
     """Plant forward dynamics on ``lanes``: the arm's (RNEA + CRBA + Cholesky, its
-    friction in its parameters, left out when ``pf`` is 0.0: the arm has none) or, for
-    ``mdh = EXPLICIT``, the paper's explicit PUMA formulas with the joint friction ``fr``
-    (``ltsmc.friction``) when ``fr[0]`` is set."""
+    friction in its parameters) or, for ``mdh = EXPLICIT``, the paper's explicit PUMA
+    formulas with the joint friction ``fr`` (``ltsmc.friction``); ``pf`` 0.0 leaves the
+    friction out (exactly: the plant has none).  The explicit plant's friction is formed
+    in ``Z`` in a loop of its own (its ``tanh`` is a libm call, which would keep the
+    dynamics loop scalar)."""
     if mdh == EXPLICIT:
-        for c in lanes:
-            out[0, c], out[1, c], out[2, c] = engine._accel_f(
-                pa, c, q[1, c], q[2, c], qd[0, c], qd[1, c], qd[2, c], u[0, c], u[1, c],
-                u[2, c], fr)
+        v = u
+        if pf != 0.0:
+            for i in range(3):
+                for c in lanes:
+                    Z[i, c] = u[i, c] - engine.friction_torque(fr, i, qd[i, c])
+            v = Z
+        _explicit_rows(pa, q[1], q[2], qd[0], qd[1], qd[2], v[0], v[1], v[2], out[0],
+                       out[1], out[2], lanes)
     else:
         R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, pf)
 
@@ -133,7 +154,7 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     M = np.zeros((n, n, n_runs))
     Z = np.zeros((n, n_runs))
 
-    pf = friction_flag(mdh, P, n)
+    pf = friction_flag(mdh, P, n, fr)
 
     def advance(q, qd, u):
         _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (slice(None),), fr, pf)
@@ -318,12 +339,13 @@ def _digest() -> str:
 # kernel took 164 s to compile.  Measured on puma560-6 (SMC, one thread, per run-step):
 # 3.1 us and 22 s of compile with numba's unrolling, 2.6 us and 37 s with these; on
 # planar-2 both compile in 19 s.
-_LLVM_OPTIONS = engine._LLVM_OPTIONS + ("-unroll-full-max-count=7",
-                                        "-unroll-threshold=20000")
+_LLVM_OPTIONS = tuple(o for o in engine._LLVM_OPTIONS if not o.startswith("-inline-")) + (
+    "-inline-threshold=400000", "-unroll-full-max-count=7", "-unroll-threshold=20000")
 _LLVM_DEFAULTS = engine._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
                                           "-unroll-threshold=300")
 
 _kernels: dict = {}
+_anon = itertools.count()     # names of kernels without a source file (not cached)
 _digest()                   # at import: see its docstring
 
 
@@ -356,20 +378,6 @@ def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
     except Exception as err:  # pragma: no cover - register_jitable rarely fails itself
         raise engine.NotCompiledError(f"law {law_n!r}: {err}") from None
 
-    if li.is_lanes_law(law_n):
-        make_g = li.named_rows("Gains", layouts[0])[1]
-        make_d = li.named_rows("Diagnostics", layouts[1])[1]
-
-        @register_jitable(error_model="numpy")
-        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh):
-            jit_law(li.Context(nm.n, dt, o, q, qd, r, rd, rdd, st, sn, tau, tanh), make_g(g),
-                    nm, make_d(dg), lanes)
-    else:                                   # the older per-lane form
-        @register_jitable(error_model="numpy")
-        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh):
-            for l in lanes:
-                jit_law(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh)
-
     src = _law_source_key(law_n)
     folder = None
     if src is not None:
@@ -377,9 +385,31 @@ def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
         h.update(src)
         h.update(repr((shape, layouts)).encode())
         folder = f"arm-loop-{h.hexdigest()[:16]}"
+    # every generated function gets a name of its own kernel: numba names compiled
+    # functions by qualified name, argument types and a per-process counter, so two
+    # kernels compiled in different processes can carry the same symbol names, and the
+    # second loaded from the disk cache into one process would call the first's law
+    # (measured: AdaptiveSMC's kernel, then SMC's with tanh, diverged at the first step)
+    tag = folder[9:] if folder is not None else f"u{next(_anon)}"
+
+    if li.is_lanes_law(law_n):
+        make_g = li.named_rows("Gains", layouts[0])[1]
+        make_d = li.named_rows("Diagnostics", layouts[1])[1]
+
+        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh):
+            jit_law(li.Context(nm.n, dt, o, q, qd, r, rd, rdd, st, sn, tau, tanh), make_g(g),
+                    nm, make_d(dg), lanes)
+    else:                                   # the older per-lane form
+        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh):
+            for l in lanes:
+                jit_law(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh)
+
+    control.__qualname__ = control.__name__ = f"control_{tag}"
+    control = register_jitable(error_model="numpy")(control)
+    loop = _make_block_loop(control, *shape)
+    loop.__qualname__ = loop.__name__ = f"block_loop_{tag}"
     with kernel_cache(folder) if folder is not None else nullcontext():
-        kernel = numba.njit(nogil=True, error_model="numpy", cache=folder is not None)(
-            _make_block_loop(control, *shape))
+        kernel = numba.njit(nogil=True, error_model="numpy", cache=folder is not None)(loop)
     _kernels[key] = (kernel, folder)
     return _kernels[key]
 
@@ -419,7 +449,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     shape = (int(n), int(mdh), int(nom_mdh), int(P.shape[1]), int(ph.size), int(G.shape[1]),
              int(st0.shape[1]), int(DG.shape[2]),
              # friction left out of the plant / the model where neither has any (exact)
-             friction_flag(mdh, P, n), friction_flag(nom_mdh, ph, n), bool(tanh))
+             friction_flag(mdh, P, n, rest[-1]), friction_flag(nom_mdh, ph, n), bool(tanh))
     kernel, folder = kernel_for(law_n, shape, layouts)
     call = (o, G, ph, P, mdh, n, *rest, *margs)
     empty = np.empty((0, 0, 0))

@@ -262,7 +262,7 @@ def _plant_kind(controller, plant):
     if isinstance(plant, ExplicitArm):
         plant = plant.model
     arm = arm_of(controller, plant)
-    if arm is None and _is_user_law_n(controller):
+    if arm is None and getattr(type(controller), "law_n", None) is not None:
         arm = _PUMA_EXPLICIT
     return plant, arm
 

@@ -125,14 +125,17 @@ def torque_of(m, q, qd, tau, accel_units, lanes):
             T[i, l] = A[i, l] + u * RB[i, l]
     if kind == EXPLICIT:
         for l in lanes:
-            W[0, 0, l] = q[1, l]                     # for mass_matrix
-            W[0, 1, l] = q[2, l]
             t = F.terms(ph, l, q[1, l], q[2, l])
             n0, n1, n2 = F.bias(t, qd[0, l], qd[1, l], qd[2, l])
             m0, m1, m2 = F.mass_times(t, T[0, l], T[1, l], T[2, l])
             tau[0, l] = m0 + n0
             tau[1, l] = m1 + n1
             tau[2, l] = m2 + n2
+            # the mass matrix too, from the same terms (mass_matrix reads it: computing
+            # the terms again there doubled the law's trigonometry)
+            M[0, 0, l], M[0, 1, l], M[0, 2, l] = t[0], t[1], t[2]
+            M[1, 0, l], M[1, 1, l], M[1, 2, l] = t[1], t[3], t[4]
+            M[2, 0, l], M[2, 1, l], M[2, 2, l] = t[2], t[4], t[5]
     else:
         R.rnea(ph, kind, n, q, qd, T, 1.0, m[9], tau, W, lanes)
     v = 1.0 - u
@@ -143,16 +146,11 @@ def torque_of(m, q, qd, tau, accel_units, lanes):
 
 @register_jitable(**JIT)
 def mass_matrix(m, lanes):
-    """The nominal mass matrix into ``m.M[i, j, l]`` (CRBA on an arm; needs the link
-    transforms of :func:`model_torque` first)."""
+    """The nominal mass matrix into ``m.M[i, j, l]`` at the state of the last
+    :func:`model_torque` (CRBA on an arm, from the link transforms it left; the explicit
+    PUMA model's was filled by it)."""
     kind, n, ph, W, A, RB, S, T, M = m[:9]
-    if kind == EXPLICIT:
-        for l in lanes:
-            t = F.terms(ph, l, W[0, 0, l], W[0, 1, l])
-            M[0, 0, l], M[0, 1, l], M[0, 2, l] = t[0], t[1], t[2]
-            M[1, 0, l], M[1, 1, l], M[1, 2, l] = t[1], t[3], t[4]
-            M[2, 0, l], M[2, 1, l], M[2, 2, l] = t[2], t[4], t[5]
-    else:
+    if kind != EXPLICIT:            # the explicit model's is filled by model_torque
         R.crba(ph, n, M, W, lanes)
 
 
