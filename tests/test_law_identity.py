@@ -1,87 +1,110 @@
-"""The fast engine runs a controller's own law or refuses, clearly (never a silent
-fallback to the reference engine, never the parent's law, never an out-of-bounds write)."""
+"""The engine runs a controller's own law or refuses, clearly (never a silent fallback,
+never the parent's law, never an out-of-bounds write), and kernels of different laws never
+share a compiled name."""
 
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pytest
 from numba.extending import register_jitable
 
-from ltsmc import simulate
+from ltsmc import engine_arm, simulate
 from ltsmc._validation import ParameterError
 from ltsmc.controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, SuperTwisting
-from ltsmc.engine import NotCompiledError, fast_law_id
 
 
 @register_jitable
-def zero_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    for i in range(3):
-        tau[i, l] = 0.0 * q[0, l]
-        sn[i, l] = st[i, l]
-    for k in range(7):
-        dg[k, l] = 0.0 * q[0, l]
+def zero_law(c, g, m, d, lanes):
+    for i in range(c.n):
+        for l in lanes:
+            c.tau[i, l] = 0.0 * c.q[0, l]
+            c.sn[i, l] = c.st[i, l]
+            d.S[i, l] = 0.0
+            d.eta[i, l] = 0.0
+    for l in lanes:
+        d.V[0, l] = 0.0
 
 
 @register_jitable
-def too_wide_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    zero_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh)
-    dg[7, l] = 1.0
+def too_wide_law(c, g, m, d, lanes):
+    zero_law(c, g, m, d, lanes)
+    for l in lanes:
+        d.eta[3, l] = 1.0                  # eta has 3 entries on the PUMA
+
+
+def _old_three_joint_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
+    tau[:, l] = 0.0
 
 
 @dataclass(frozen=True)
 class ZeroTorque(SMC):
-    """Overrides the law, inherits SMC's law_id."""
-    law = staticmethod(zero_law)
+    """Overrides the law (the interface form): its own law must run, not SMC's."""
+    law_n = staticmethod(zero_law)
 
 
 @dataclass(frozen=True)
 class TooWide(SMC):
-    law = staticmethod(too_wide_law)
+    law_n = staticmethod(too_wide_law)
 
 
 @dataclass(frozen=True)
-class BadId(SMC):
-    law_id: ClassVar[int] = 5
-    law_n = None            # no n-joint law either: nothing the fast engine could compile
+class OldForm(SMC):
+    """The 3-joint positional ``law`` of ltsmc before the law interface."""
+    law = staticmethod(_old_three_joint_law)
 
 
 @dataclass(frozen=True)
-class BadIdWithLawN(SMC):
-    """law_id 5 but SMC's n-joint law: the fast engine compiles that law (its own) as a
-    user law instead of guessing from the id."""
-    law_id: ClassVar[int] = 5
+class NoLaw(SMC):
+    law_n = None
 
 
-def test_subclass_with_its_own_law_is_refused_not_run_as_the_parent():
-    with pytest.raises(NotCompiledError, match=r"ZeroTorque is not compiled .*law_id 1 is "
-                       r"smc_law, but its law is zero_law.*--engine reference"):
-        simulate(ZeroTorque(), duration=0.1)
-    # the reference engine runs the subclass's own law: zero torque
+def test_subclass_with_its_own_law_runs_it_not_the_parent():
     ref = simulate(ZeroTorque(), duration=0.1, engine_name="reference", metrics=False)
     assert np.all(ref.tau == 0.0)
+    smc = simulate(SMC(), duration=0.1, engine_name="reference", metrics=False)
+    assert np.abs(smc.tau).max() > 1.0
 
 
-def test_unknown_law_id_is_a_clear_error_not_a_crash():
-    with pytest.raises(ParameterError, match=r"law_id 5 is not a compiled law"):
-        simulate(BadId(), duration=0.1)
+def test_kernels_of_different_laws_are_different_kernels_with_different_names():
+    """The compiled engine keys its kernels by the law function, and names each kernel's
+    generated functions by its cache key: numba names compiled functions by qualified name,
+    types and a per-process counter, so kernels compiled in two processes and loaded into
+    a third must not carry the same symbols (it happened: a cached SMC kernel called
+    AdaptiveSMC's law).  Building a kernel compiles nothing."""
+    from ltsmc.controllers.interface import law_layouts as layouts
+    shape = (3, -1, -1, 26, 26, 12, 3, 7, 0.0, 0.0, False)
+    k1, f1 = engine_arm.kernel_for(SMC.law_n, shape, layouts(SMC()))
+    k2, f2 = engine_arm.kernel_for(ZeroTorque.law_n, shape, layouts(ZeroTorque()))
+    k3, f3 = engine_arm.kernel_for(SMC.law_n, shape[:-1] + (True,), layouts(SMC()))
+    assert len({id(k1), id(k2), id(k3)}) == 3 and len({f1, f2, f3}) == 3
+    names = {k.py_func.__qualname__ for k in (k1, k2, k3)}
+    assert len(names) == 3 and all(f[len("arm-loop-"):] in n for f, n in
+                                   zip((f1, f2, f3), [k.py_func.__qualname__
+                                                      for k in (k1, k2, k3)]))
 
 
-def test_unknown_law_id_with_an_n_joint_law_runs_that_law():
-    """Routed to the n-joint loop (the reference engine here, to keep the suite fast; the
-    compiled user-law path is tested in test_user_laws)."""
-    a = simulate(BadIdWithLawN(), duration=0.5, metrics=False, engine_name="reference")
-    b = simulate(SMC(), duration=0.5, metrics=False)
-    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
+@pytest.mark.parametrize("engine", ["fast", "reference"])
+def test_the_old_three_joint_law_form_is_refused_clearly(engine):
+    with pytest.raises(ParameterError, match=r"OldForm defines `law`, the 3-joint form "
+                       r".*law_n\(c, g, m, d, lanes\)"):
+        simulate(OldForm(), duration=0.1, engine_name=engine)
+
+
+def test_a_class_without_a_law_is_a_clear_error_not_a_crash():
+    with pytest.raises(ParameterError, match=r"NoLaw has no n-joint law"):
+        simulate(NoLaw(), duration=0.1)
 
 
 @pytest.mark.parametrize("engine", ["fast", "reference"])
 def test_writes_beyond_the_declared_diagnostics_are_caught(engine):
-    with pytest.raises(ParameterError, match=r"TooWide.law reads or writes outside "
-                       r"its declared arrays \(index 7 .*diagnostics \[S 3, V 1, eta 3\]"):
+    with pytest.raises(ParameterError, match=r"TooWide.law_n reads or writes outside "
+                       r"its declared arrays \(index 3 .*diagnostics \[S 3, V 1, eta 3\]"):
         simulate(TooWide(), duration=0.1, engine_name=engine)
 
 
 @pytest.mark.parametrize("cls", [SMC, LTSMC, ComputedTorque, SuperTwisting, AdaptiveSMC])
-def test_shipped_laws_keep_their_compiled_ids(cls):
-    assert fast_law_id(cls()) == cls.law_id
+def test_every_shipped_law_is_written_once_in_the_interface(cls):
+    """No 3-joint twin, no law id: one law function of the interface form per class."""
+    from ltsmc.controllers import interface as li
+    assert engine_arm.is_shipped(cls()) and li.is_lanes_law(cls.law_n)
+    assert not hasattr(cls, "law") and not hasattr(cls, "law_id")

@@ -48,7 +48,7 @@ def kernel_cache(folder: str):
 
 
 CACHE_KEEP_DAYS = 30.0
-_CACHE_PREFIXES = ("numba-", "arms-", "arm-loop-", "user-law-")
+_CACHE_PREFIXES = ("numba-", "arms-", "arm-loop-", "user-law-", "bench-")
 
 
 def prune_kernel_caches(base: str | None = None, keep_days: float = CACHE_KEEP_DAYS

@@ -35,10 +35,11 @@ from typing import Any, Callable
 import numba
 import numpy as np
 
-from . import engine
+from . import engine, engine_arm
 from ._kernelcache import kernel_cache
 from ._validation import ParameterError
-from .controllers.smc import smc_law
+from .controllers import interface as li
+from .controllers.smc import SMC, smc_law_n
 
 __all__ = ["run_bench", "format_report"]
 
@@ -47,8 +48,16 @@ SCENARIO = "paper-smc-noise"
 
 
 # ------------------------------------------------------------------------ limit loops
+# The shipped SMC law (the law interface) on the explicit PUMA, without recording, metrics
+# or divergence checks; gains and diagnostics by the names SMC declares.
+_G_MAKE = li.named_rows("Gains", li.law_layouts(SMC())[0])[1]
+_D_MAKE = li.named_rows("Diagnostics", li.law_layouts(SMC())[1])[1]
+
+
 def _limit_scalar_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi):
     n = R.shape[0]
+    one = range(1)
+    g = _G_MAKE(G[:, :1])
     for b in range(lo, hi):
         q = np.zeros((3, 1))
         qd = np.zeros((3, 1))
@@ -56,6 +65,9 @@ def _limit_scalar_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
         sn = np.zeros((3, 1))
         tau = np.empty((3, 1))
         dg = np.empty((7, 1))
+        nm = li.Model(li.EXPLICIT, 3, PH[:, :1], np.zeros((1, 3, 1)), np.zeros((3, 1)),
+                      np.zeros((3, 1)), np.zeros((3, 1)), np.zeros((3, 1)),
+                      np.zeros((3, 3, 1)), 0.0)
         u = np.empty(3)
         x = np.zeros(3)
         v = np.zeros(3)
@@ -63,7 +75,8 @@ def _limit_scalar_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
             for i in range(3):
                 q[i, 0] = x[i]
                 qd[i, 0] = v[i]
-            smc_law(o, G, PH, dt, q, qd, R[k], RD[k], RDD[k], st, sn, tau, dg, 0, False)
+            smc_law_n(li.Context(3, dt, o, q, qd, R[k], RD[k], RDD[k], st, sn, tau, False), g,
+                      nm, _D_MAKE(dg), one)
             st, sn = sn, st
             for i in range(3):
                 u[i] = tau[i, 0] + noise[k // ratio, i, b]
@@ -76,35 +89,39 @@ def _limit_scalar_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
 def _limit_vector_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi):
     n = R.shape[0]
     W = G.shape[1]
+    lanes = range(W)
+    g = _G_MAKE(G)
     for b0 in range(lo, hi, W):
         nl = min(W, hi - b0)
-        X = np.zeros((6, W))
+        q = np.zeros((3, W))
+        qd = np.zeros((3, W))
         st = np.zeros((3, W))
         sn = np.zeros((3, W))
         tau = np.empty((3, W))
         dg = np.empty((7, W))
         U = np.empty((3, W))
-        A = np.empty((4, 3, W))
-        KW = np.empty((4, 3, W))
-        Y = np.empty((2, W))
-        FU = np.empty((3, W))
-        q = X[0:3]
-        qd = X[3:6]
+        K = np.empty((10, 3, W))
+        Wp = np.zeros((1, 3, W))            # the rigid-body plant's work rows (unused here)
+        Mp = np.zeros((3, 3, W))
+        Zp = np.zeros((3, W))
+        nm = li.Model(li.EXPLICIT, 3, PH, np.zeros((1, 3, W)), np.zeros((3, W)),
+                      np.zeros((3, W)), np.zeros((3, W)), np.zeros((3, W)),
+                      np.zeros((3, 3, W)), 0.0)
         for k in range(n - 1):
-            for l in range(nl):
-                smc_law(o, G, PH, dt, q, qd, R[k], RD[k], RDD[k], st, sn, tau, dg, l, False)
+            smc_law_n(li.Context(3, dt, o, q, qd, R[k], RD[k], RDD[k], st, sn, tau, False), g,
+                      nm, _D_MAKE(dg), lanes)
             st, sn = sn, st
             kd = k // ratio
             for i in range(3):
-                for l in range(nl):
-                    U[i, l] = tau[i, l] + noise[kd, i, b0 + l]
-            engine._rk4_lanes(P, X, U, dt, A, KW, Y, fr, FU, nl)
+                for l in lanes:
+                    U[i, l] = tau[i, l] + noise[kd, i, b0 + min(l, nl - 1)]
+            engine_arm._rk4(P, li.EXPLICIT, 3, q, qd, U, dt, 1, K, Wp, Mp, Zp, lanes, fr, 0.0)
         for i in range(3):
             for l in range(nl):
-                out[i, b0 + l] = X[i, l]
+                out[i, b0 + l] = q[i, l]
 
 
-with kernel_cache(engine.numba_cache_dir()):
+with kernel_cache(f"bench-{engine_arm._digest()}"):
     _limit_scalar = numba.njit(cache=True, nogil=True, error_model="numpy")(_limit_scalar_py)
     _limit_vector = numba.njit(cache=True, nogil=True, error_model="numpy")(_limit_vector_py)
 

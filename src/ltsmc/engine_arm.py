@@ -1,17 +1,21 @@
-"""The sampled-data loop (spec §3) for a generic n-joint arm, in two executions.
+"""The sampled-data loop (spec §3), the one engine of every arm and every law.
 
-The same order of operations as :mod:`ltsmc.engine` (measure, reference, control law,
-held disturbance, ``substeps`` RK4 steps of the plant), with the plant and the controller's
-nominal model evaluated by the arm kernels (:mod:`ltsmc.arms._rbd`) and the laws' n-joint
-functions (``law_n``).
+Order of operations as described in :mod:`ltsmc.engine` (measure, reference, control law,
+held disturbance, ``substeps`` RK4 steps of the plant).  The plant and the controller's
+nominal model come from one of two dynamics providers, chosen by the model's ``kind``: the
+rigid-body kernels of :mod:`ltsmc.arms._rbd` (RNEA, CRBA, Cholesky) for an arm, or the
+paper's explicit PUMA formulas (:mod:`ltsmc.models._puma560_formulas`, ``EXPLICIT``).
+Every law, shipped or a user's, is a function of the law interface
+(:mod:`ltsmc.controllers.interface`).
 
 * :func:`run_reference`: a Python loop over time, numpy over the batch (the oracle; any
-  Python law written on lane-major components runs here).
-* :func:`run_fast`: numba, runs in blocks of :data:`LANES` lanes (one kernel per law and
-  arm shape, :func:`kernel_for`); the plant's loops over lanes are vectorised by LLVM, the
-  law runs lane by lane.
+  Python law runs here).
+* :func:`run_fast`: numba, runs in blocks of :data:`LANES` lanes (one kernel per law,
+  provider and arm shape, :func:`kernel_for`); the laws', the models' and the plant's
+  loops over lanes are vectorised by LLVM.
 
-Both fill the same output arrays; without friction they agree to the last bit.
+Both fill the same output arrays; they agree to the last bit except where libm's and
+numpy's ``tanh`` differ (friction, tanh switching).
 """
 
 from __future__ import annotations
@@ -40,8 +44,7 @@ from .controllers.super_twisting import super_twisting_law_n
 
 __all__ = ["run_reference", "run_fast", "kernel_for", "is_shipped", "LANES"]
 
-#: the shipped laws' n-joint functions (a shipped law on the paper's PUMA runs in the
-#: PUMA kernel with its 3-joint function; any other n-joint law runs here)
+#: the shipped laws (they declare whether their options reach tanh; a user's law is probed)
 SHIPPED_LAWS_N = (computed_torque_law_n, smc_law_n, ltsmc_law_n, super_twisting_law_n,
                   adaptive_smc_law_n)
 
@@ -141,8 +144,7 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
                   act_lim, act_step, act_alpha, TAUC, fr) -> None:
     """Reference execution for an n-joint arm: Python over time, numpy over the batch.
 
-    As :func:`ltsmc.engine.run_reference` with ``n`` joints everywhere; ``nm`` the
-    nominal-model tuple (:func:`nominal`, lanes = B), ``P (1 or B, n_params)`` the plant's
+    The loop is :func:`ltsmc.engine.reference_loop`; ``nm`` the nominal-model tuple (:func:`nominal`, lanes = B), ``P (1 or B, n_params)`` the plant's
     arm parameters, ``mdh`` its DH convention; the actuator ``act_*`` (``engine.actuate``,
     ``act_mode`` 0: ideal) with the command recorded in ``TAUC (B, n_rec or 0, n)``;
     ``fr`` the joint friction of the explicit PUMA plant (``ltsmc.friction``)."""
@@ -339,8 +341,8 @@ def _digest() -> str:
 # kernel took 164 s to compile.  Measured on puma560-6 (SMC, one thread, per run-step):
 # 3.1 us and 22 s of compile with numba's unrolling, 2.6 us and 37 s with these; on
 # planar-2 both compile in 19 s.
-_LLVM_OPTIONS = tuple(o for o in engine._LLVM_OPTIONS if not o.startswith("-inline-")) + (
-    "-inline-threshold=400000", "-unroll-full-max-count=7", "-unroll-threshold=20000")
+_LLVM_OPTIONS = engine._LLVM_OPTIONS + ("-unroll-full-max-count=7",
+                                        "-unroll-threshold=20000")
 _LLVM_DEFAULTS = engine._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
                                           "-unroll-threshold=300")
 

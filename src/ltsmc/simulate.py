@@ -8,18 +8,16 @@ children 0, 1 and 2 drive the disturbance, the plant uncertainty and the measure
 
 from __future__ import annotations
 
-import os
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple, Sequence
 
 import numpy as np
 
-from . import engine
 from ._validation import ParameterError, positive, positive_int
 from .actuators import Actuator
 from .controllers.base import Controller
 from .disturbances import Disturbance, MeasurementNoise, NoDisturbance, hold_ratio
 from .models import Puma560, Puma560Constants
-from .references import Reference, Step, check_reference
+from .references import Reference
 from .trajectory import Trajectory
 from .uncertainty import NoUncertainty, Uncertainty
 
@@ -58,13 +56,6 @@ def n_samples_for(duration: float, control_dt: float) -> int:
         raise ParameterError("simulation.duration", "must be a positive multiple of "
                              f"simulation.control_dt = {control_dt:g} s", duration)
     return n + 1
-
-
-class _Prepared(NamedTuple):
-    args: "engine.LoopArgs"
-    runs: np.ndarray
-    t_all: np.ndarray
-    record_every: int
 
 
 def puma_plant_params(controller, plant, uncertainty, streams, n_runs: int) -> np.ndarray:
@@ -154,74 +145,6 @@ def sampled_inputs(reference, disturbance, measurement, n: int, duration, contro
                          RDD, ratio, streams, noise, meas)
 
 
-def _prepare(controller, reference, disturbance, plant, duration, control_dt, substeps,
-             batch, seed, runs, uncertainty, record_every, engine_name, q_max, qd_max,
-             measurement, actuator=None, friction=None, gains=None) -> _Prepared:
-    """Validate the inputs and build the loop's arrays (shared by both entry points)."""
-    reference = check_reference(reference if reference is not None else Step())
-    uncertainty = uncertainty if uncertainty is not None else NoUncertainty()
-    si = sampled_inputs(reference, disturbance, measurement, 3, duration, control_dt,
-                        substeps, record_every, 0, seed, runs, batch, engine_name)
-    control_dt, substeps, record_every = si.control_dt, si.substeps, si.record_every
-    runs_arr, t_all, R, RD, RDD, ratio, streams, noise, meas = (
-        si.runs, si.t_all, si.R, si.RD, si.RDD, si.ratio, si.streams, si.noise, si.meas)
-    n_runs = runs_arr.size
-    n = t_all.size
-
-    P = puma_plant_params(controller, plant, uncertainty, streams, n_runs)
-
-    if gains is None:
-        G = np.ascontiguousarray(controller.gains_vector()[None, :], dtype=np.float64)
-    else:
-        G = np.ascontiguousarray(gains, dtype=np.float64)
-        n_g = controller.gains_vector().size
-        if G.ndim != 2 or G.shape != (n_runs, n_g) or not np.all(np.isfinite(G)):
-            raise ParameterError("gains", f"must be finite, one row of {n_g} per run "
-                                 f"({n_runs} runs)", G.shape)
-    ph = np.ascontiguousarray(controller.model.params, dtype=np.float64)
-    if ph.ndim != 1:
-        raise ParameterError("controller.model", "must hold a single nominal model",
-                             ph.shape)
-    opts = tuple(int(x) for x in controller.options())
-    if len(opts) > engine.N_OPTIONS:
-        raise ParameterError("controller", f"a law may have at most {engine.N_OPTIONS} "
-                             "options", len(opts))
-    opts = opts + (0,) * (engine.N_OPTIONS - len(opts))
-    st0 = np.ascontiguousarray(controller.initial_state(n_runs) if gains is None else
-                               controller.initial_state_from_gains(G), dtype=np.float64)
-    q0 = np.zeros((n_runs, 3))
-    qd0 = np.zeros((n_runs, 3))
-
-    n_rec = (n - 1) // record_every + 1 if record_every > 0 else 0
-    Q, QD, TAU, D = (np.full((n_runs, n_rec, 3), np.nan) for _ in range(4))
-    DG = np.full((n_runs, n_rec, controller.diagnostics_size()), np.nan)
-    fail = np.full((n_runs, 2), -1, dtype=np.int64)
-    act = checked_actuator(actuator, 3)
-    act_mode, act_lim, act_step, act_alpha = act.arrays(control_dt)
-    TAUC = np.full((n_runs, n_rec if act_mode else 0, 3), np.nan)
-    args = engine.LoopArgs(opts, G, ph, P, R, RD, RDD, noise, meas, ratio, control_dt,
-                           substeps, record_every, q0, qd0, st0, float(q_max), float(qd_max),
-                           Q, QD, TAU, D, DG, fail, act_mode, act_lim, act_step, act_alpha,
-                           TAUC, _friction_vector(friction))
-    return _Prepared(args, runs_arr, t_all, record_every)
-
-
-def _trajectory(a: "engine.LoopArgs", t_all: np.ndarray, rows: slice, controller: Controller,
-                runs: np.ndarray, seed: int, info: dict[str, Any]) -> Trajectory:
-    """A Trajectory holding the loop's output arrays (recorded every ``rows.step``); with
-    an actuator the command is the diagnostic ``tau_cmd`` (``tau`` is what was applied)."""
-    diags = controller.split_diagnostics(a.DG)
-    if a.act_mode:
-        diags["tau_cmd"] = a.TAUC
-    return Trajectory(
-        t=t_all[rows].copy(), q=a.Q, qd=a.QD, tau=a.TAU, d=a.D,
-        q_ref=np.broadcast_to(a.R[rows], a.Q.shape),
-        qd_ref=np.broadcast_to(a.RD[rows], a.Q.shape),
-        diagnostics=diags, seed=int(seed), runs=runs,
-        plant_params=np.broadcast_to(a.P, (runs.size, a.P.shape[1])),
-        control_dt=a.dt, info=info)
-
-
 def checked_actuator(actuator, n: int) -> Actuator:
     """The drives of an ``n``-joint plant (ideal when None), or one line naming the key."""
     act = actuator if actuator is not None else Actuator(joints=n)
@@ -255,27 +178,29 @@ def _actuator_info(mode: int, dt: float, lim: np.ndarray, step: np.ndarray,
 
 
 def _plant_kind(controller, plant):
-    """``(plant, arm)``: the explicit model's arm wrapper becomes its Puma560; ``arm`` is
-    the generic arm to simulate on, or None for the paper's PUMA path."""
+    """The plant to simulate on: a generic arm (the given one, or the controller's nominal
+    arm), else the paper's explicit PUMA (its arm wrapper becomes its Puma560)."""
     from .arms import ExplicitArm
     from .simulate_arm import arm_of
     if isinstance(plant, ExplicitArm):
         plant = plant.model
+    _check_law_form(type(controller))
     arm = arm_of(controller, plant)
-    if arm is None and getattr(type(controller), "law_n", None) is not None:
-        arm = _PUMA_EXPLICIT
-    return plant, arm
+    return arm if arm is not None else plant
 
 
-_PUMA_EXPLICIT = object()     # marker: a user's n-joint law on the paper's explicit PUMA
-
-
-def _is_user_law_n(controller) -> bool:
-    """A law outside the shipped ones written in the n-joint form (``law_n``): it runs on
-    the PUMA through the n-joint loop with the explicit model."""
-    from . import engine_arm
-    return getattr(type(controller), "law_n", None) is not None and \
-        not engine_arm.is_shipped(controller)
+def _check_law_form(cls) -> None:
+    """A class whose own ``law`` (the 3-joint positional form of ltsmc before the law
+    interface) would be silently replaced by the ``law_n`` it inherits is refused."""
+    for k in cls.__mro__:
+        if "law_n" in vars(k):
+            return
+        if "law" in vars(k):
+            raise ParameterError(
+                "controller", f"{cls.__qualname__} defines `law`, the 3-joint form that "
+                "ltsmc no longer runs (it would run the law_n it inherits instead); write "
+                "it as law_n(c, g, m, d, lanes), the law interface of docs/controllers.md, "
+                "which runs on the paper's PUMA and on every arm", show_value=False)
 
 
 def probe_law(controller, attr: str, o, G, nominal, n: int, dt: float, R, RD, RDD, st0,
@@ -325,63 +250,6 @@ def probe_law(controller, attr: str, o, G, nominal, n: int, dt: float, R, RD, RD
                 RDD[0], st0[:1].T.copy(), st, tau, dg, slice(None), allow)
         outs.append((st, tau, dg))
     return any(not np.array_equal(a, b, equal_nan=True) for a, b in zip(*outs))
-
-
-def _execute(controller, prep: _Prepared, engine_name: str, threads: int | None,
-             want_metrics: bool, seed: int):
-    """Run the loop and fill ``prep.args``' outputs; return (engine used, StepMetrics or
-    None).  Metrics always come from every sample: accumulated in the loop by the fast
-    engine; computed from a full-rate record by the reference engine, whose record is
-    thinned afterwards."""
-    from . import metrics as M
-    from . import metrics_loop as ML
-
-    a = prep.args
-    n_runs = prep.runs.size
-    probe_law(controller, "law", a.o, a.G, a.ph[:, None], 3, a.dt, a.R, a.RD, a.RDD, a.st0,
-              a.DG.shape[2])
-    if engine_name == "fast":
-        law_id = engine.fast_law_id(controller)
-        margs = ML.metric_args(controller, prep.t_all, a.R, n_runs, a.G)
-        if threads is None:
-            threads = min(os.cpu_count() or 1, max(1, n_runs // 8))
-        keep_tau = want_metrics and prep.record_every != 1
-        hf = np.full((n_runs, 3), np.nan)
-        chunks = engine.chunks_for(n_runs, threads, keep_tau, M.TAU_CHUNK)
-
-        def on_done(lo, hi, tauf):
-            if keep_tau:
-                hf[lo:hi] = M.hf_power_rows(tauf.transpose(2, 0, 1), prep.t_all, margs.mk)
-
-        engine.run_fast(law_id, controller.needs_tanh(), a, margs, chunks, keep_tau=keep_tau,
-                        threads=threads, on_done=on_done)
-        m = None
-        if want_metrics:
-            if not keep_tau:
-                hf = M.hf_power_rows(a.TAU, prep.t_all, margs.mk)
-            m = ML.metrics_from_accumulators(margs, hf, prep.t_all, a.fail)
-        return "fast", m
-    # reference engine: record every sample, compute metrics from them, thin afterwards
-    full = a
-    if prep.record_every != 1:
-        n = a.R.shape[0]
-        Q, QD, TAU, D = (np.full((n_runs, n, 3), np.nan) for _ in range(4))
-        DG = np.full((n_runs, n, a.DG.shape[2]), np.nan)
-        TAUC = np.full((n_runs, n if a.act_mode else 0, 3), np.nan)
-        full = a._replace(rec_every=1, Q=Q, QD=QD, TAU=TAU, D=D, DG=DG, TAUC=TAUC)
-    engine.run_reference(type(controller).law, *full)
-    m = None
-    if want_metrics:
-        info = {"controller": type(controller).__name__, "gains": controller.describe(),
-                "boundary_layer": M.boundary_layer_rows(controller, a.G),
-                **_actuator_info(a.act_mode, a.dt, a.act_lim, a.act_step, a.act_alpha)}
-        src = _trajectory(full, prep.t_all, slice(None), controller, prep.runs, seed, info)
-        m = M.with_failures(M.metrics_from_samples(src), a.fail, a.dt)
-    if full is not a and prep.record_every > 0:
-        rows = slice(None, None, prep.record_every)
-        for name in ("Q", "QD", "TAU", "D", "DG", "TAUC"):
-            getattr(a, name)[...] = getattr(full, name)[:, rows]
-    return "reference", m
 
 
 Q_MAX = 1e3      # default divergence bounds: |q| (rad) and |qd| (rad/s)
@@ -492,33 +360,15 @@ def simulate(
     >>> traj.q.shape, traj.metrics.rms_full.shape
     ((4, 2001, 3), (4, 3))
     """
+    from .simulate_arm import simulate_arm
     record_every = positive_int("simulation.record", record_every)
-    plant, arm = _plant_kind(controller, plant)
-    if arm is not None:
-        from .simulate_arm import simulate_arm
-        traj, m = simulate_arm(
-            controller, reference, disturbance, plant if arm is _PUMA_EXPLICIT else arm,
-            duration=duration,
-            control_dt=control_dt, substeps=substeps, batch=batch, seed=seed, runs=runs,
-            uncertainty=uncertainty, record_every=record_every, engine_name=engine_name,
-            q_max=q_max, qd_max=qd_max, info=info, threads=threads, measurement=measurement,
-            want_metrics=metrics, actuator=actuator, friction=friction)
-        _raise_failures(traj.info.pop("fail"), traj.runs, control_dt, q_max, qd_max)
-        traj.metrics = m
-        return traj
-    prep = _prepare(controller, reference, disturbance, plant, duration, control_dt,
-                    substeps, batch, seed, runs, uncertainty, record_every, engine_name,
-                    q_max, qd_max, measurement, actuator, friction)
-    used, m = _execute(controller, prep, engine_name, threads, metrics, seed)
-    a = prep.args
-    _raise_failures(a.fail, prep.runs, control_dt, q_max, qd_max)
-    meta = {"controller": type(controller).__name__, "gains": controller.describe(),
-            "engine": used, "substeps": substeps, "record_every": record_every,
-            "duration": duration, **_actuator_info(a.act_mode, a.dt, a.act_lim, a.act_step,
-                                                  a.act_alpha)}
-    meta.update(info or {})
-    traj = _trajectory(a, prep.t_all, slice(None, None, record_every), controller,
-                       prep.runs, seed, meta)
+    traj, m = simulate_arm(
+        controller, reference, disturbance, _plant_kind(controller, plant),
+        duration=duration, control_dt=control_dt, substeps=substeps, batch=batch, seed=seed,
+        runs=runs, uncertainty=uncertainty, record_every=record_every,
+        engine_name=engine_name, q_max=q_max, qd_max=qd_max, info=info, threads=threads,
+        measurement=measurement, want_metrics=metrics, actuator=actuator, friction=friction)
+    _raise_failures(traj.info.pop("fail"), traj.runs, control_dt, q_max, qd_max)
     traj.metrics = m
     return traj
 
@@ -555,26 +405,15 @@ def simulate_metrics(
     ``gains`` ``(B, n_gains)``: one gains vector per run (the controller's layout and
     options; e.g. a generation of tuning candidates x seeds as one batch).
     """
-    plant, arm = _plant_kind(controller, plant)
-    if arm is not None:
-        from .simulate_arm import simulate_arm
-        _, (m, fail) = simulate_arm(
-            controller, reference, disturbance, plant if arm is _PUMA_EXPLICIT else arm,
-            duration=duration,
-            control_dt=control_dt, substeps=substeps, batch=batch, seed=seed, runs=runs,
-            uncertainty=uncertainty, record_every=1, engine_name=engine_name, q_max=q_max,
-            qd_max=qd_max, info=None, threads=threads, measurement=measurement,
-            want_metrics=True, trajectory_wanted=False, gains=gains, actuator=actuator,
-            friction=friction)
-        if raise_on_failure:
-            runs_arr = np.asarray(list(runs) if runs is not None else range(batch))
-            _raise_failures(fail, runs_arr, control_dt, q_max, qd_max)
-        return m
-    prep = _prepare(controller, reference, disturbance, plant, duration, control_dt,
-                    substeps, batch, seed, runs, uncertainty,
-                    0 if engine_name == "fast" else 1, engine_name, q_max, qd_max,
-                    measurement, actuator, friction, gains)
-    _, m = _execute(controller, prep, engine_name, threads, True, seed)
+    from .simulate_arm import simulate_arm
+    _, (m, fail) = simulate_arm(
+        controller, reference, disturbance, _plant_kind(controller, plant),
+        duration=duration, control_dt=control_dt, substeps=substeps, batch=batch, seed=seed,
+        runs=runs, uncertainty=uncertainty, record_every=1, engine_name=engine_name,
+        q_max=q_max, qd_max=qd_max, info=None, threads=threads, measurement=measurement,
+        want_metrics=True, trajectory_wanted=False, gains=gains, actuator=actuator,
+        friction=friction)
     if raise_on_failure:
-        _raise_failures(prep.args.fail, prep.runs, control_dt, q_max, qd_max)
+        runs_arr = np.asarray(list(runs) if runs is not None else range(batch))
+        _raise_failures(fail, runs_arr, control_dt, q_max, qd_max)
     return m

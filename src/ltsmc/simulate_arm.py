@@ -1,8 +1,9 @@
-"""``simulate`` on a generic n-joint arm (``ltsmc.arms``): inputs to arrays, run, record.
+"""The batch behind :func:`ltsmc.simulate.simulate`, on any arm: inputs to arrays, run,
+record.
 
-Called by :func:`ltsmc.simulate.simulate` when the controller's nominal model (or the
-plant) is an :class:`ltsmc.arms.Arm`.  The same seeding, time grid, held disturbance and
-divergence handling as on the paper's PUMA.  The fast engine accumulates the metrics in
+The plant is a generic n-joint arm (``ltsmc.arms``: RNEA, CRBA) or the paper's PUMA
+(its explicit model, the AKB formulas); both run through the same kernel and the same
+reference loop (:mod:`ltsmc.engine_arm`).  The fast engine accumulates the metrics in
 its loop (:mod:`ltsmc.metrics_loop`) and records only what is asked for; the reference
 engine records every sample and computes the metrics from them
 (:func:`ltsmc.metrics.metrics_from_samples`, the oracle).
@@ -28,8 +29,8 @@ METRICS_CHUNK = 128    # runs per full-rate record when only metrics are wanted
 
 
 def arm_of(controller, plant) -> Arm | None:
-    """The generic arm a simulation runs on, or None for the paper's PUMA model (a user
-    law on the PUMA also runs here, through the explicit model: see ``simulate``)."""
+    """The generic arm a simulation runs on, or None for the paper's PUMA model (its
+    explicit formulas)."""
     if isinstance(plant, Arm):
         return plant
     model = getattr(controller, "model", None)
@@ -57,7 +58,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                            sampled_inputs)
 
     from .controllers._sliding import EXPLICIT
-    explicit = not isinstance(plant, Arm)         # the paper's PUMA (a user law on it)
+    explicit = not isinstance(plant, Arm)         # the paper's PUMA, its explicit model
     nominal = controller.model
     if explicit:
         n, name, mdh, nom_mdh = 3, "puma560-akb", EXPLICIT, EXPLICIT
@@ -101,7 +102,10 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     else:                                     # one drawn plant per run
         P = np.ascontiguousarray(np.stack([uncertainty.apply_arm(
             plant.description, s.uncertainty).params() for s in streams]))
-    ph = np.ascontiguousarray(nominal.params)
+    ph = np.ascontiguousarray(nominal.params, dtype=np.float64)
+    if ph.ndim != 1:
+        raise ParameterError("controller.model", "must hold a single nominal model",
+                             ph.shape)
     G = np.ascontiguousarray(controller.gains_vector()[None, :], dtype=np.float64)
     if gains is not None:                     # one gains row per run (tuning batches)
         G = np.ascontiguousarray(gains, dtype=np.float64)
@@ -110,6 +114,9 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
             raise ParameterError("gains", f"must be finite, one row per run ({n_runs} runs)",
                                  G.shape)
     opts = tuple(int(x) for x in controller.options())
+    if len(opts) > engine.N_OPTIONS:
+        raise ParameterError("controller", f"a law may have at most {engine.N_OPTIONS} "
+                             "options", len(opts))
     opts = opts + (0,) * (engine.N_OPTIONS - len(opts))
     st0 = np.ascontiguousarray(controller.initial_state(n_runs) if gains is None else
                                controller.initial_state_from_gains(G), dtype=np.float64)

@@ -24,32 +24,6 @@ _LAM, _GAM, _PHI, _K0, _KMAX = 0, 1, 2, 3, 4      # blocks of n per-joint values
 
 
 @register_jitable(**sl.JIT)
-def _ad_joint(g, n, i, dt, q, qd, r, rd, rdd, st, l):
-    e = r[i] - q[i, l]
-    ed = rd[i] - qd[i, l]
-    lam = g[_LAM * n + i, l]
-    phi = g[_PHI * n + i, l]
-    s = lam * e + ed
-    a_s = np.abs(s)
-    grow = a_s > phi                      # dead zone: adapt only outside the boundary layer
-    k_prev = st[i, l]
-    k = k_prev + grow * (np.minimum(k_prev + g[_GAM * n + i, l] * a_s * dt,
-                                    g[_KMAX * n + i, l]) - k_prev)
-    return k, s, rdd[i] + lam * ed, k * sl.psi(1, s, phi, False)
-
-
-@register_jitable(**sl.JIT)
-def adaptive_smc_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """Adaptive-gain SMC law on lane ``l`` of lane-major arrays."""
-    k0, s0, a0, r0 = _ad_joint(g, 3, 0, dt, q, qd, r, rd, rdd, st, l)
-    k1, s1, a1, r1 = _ad_joint(g, 3, 1, dt, q, qd, r, rd, rdd, st, l)
-    k2, s2, a2, r2 = _ad_joint(g, 3, 2, dt, q, qd, r, rd, rdd, st, l)
-    sn[0, l], sn[1, l], sn[2, l] = k0, k1, k2
-    sl.sliding_output(ph, q, qd, a0, a1, a2, r0, r1, r2, s0, s1, s2, k0, k1, k2, 0, tau, dg, l)
-    dg[7, l], dg[8, l], dg[9, l] = k0, k1, k2
-
-
-@register_jitable(**sl.JIT)
 def adaptive_smc_law_n(c, g, m, d, lanes):
     """Adaptive-gain SMC on any arm (the law interface): ``S = lam e + ed``; outside the
     boundary layer ``K <- min(K + gamma |S| dt, K_max)``; ``tau = M^ (qdd_d + lam ed) + N^ +
@@ -93,11 +67,9 @@ class AdaptiveSMC(Controller):
     K_max: tuple[float, float, float] = (200.0, 200.0, 200.0)
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
-    law_id: ClassVar[int] = 4
     #: the gains vector, in order (the law functions index it with these widths)
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = (
         ("lam", "n"), ("gamma", "n"), ("phi", "n"), ("K0", "n"), ("K_max", "n"))
-    law = staticmethod(adaptive_smc_law)
     law_n = staticmethod(adaptive_smc_law_n)
     state_size: ClassVar[int | str] = "n"
     diagnostics: ClassVar[tuple[tuple[str, int | str], ...]] = (

@@ -37,23 +37,16 @@ class ControlOutput(NamedTuple):
 class Controller:
     """Base of the shipped laws: the numpy entry point around a law function.
 
-    Subclasses are frozen dataclasses that define ``law_id``, ``law`` (a
-    ``register_jitable`` function), ``state_size``, ``diagnostics`` (names and widths),
-    :meth:`gains_vector` (per-run floats), :meth:`options` (discrete choices shared by a
-    batch, as ints) and :meth:`needs_tanh`.
-
-    The law function's signature is ``law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg,
-    l, allow_tanh)``: options tuple ``o``; gains ``g (n_gains, lanes)``; nominal parameters
-    ``ph (n_params, lanes)``; measured ``q, qd (3, lanes)``; reference ``r, rd, rdd (3,)``;
-    state ``st (n_state, lanes)`` read, new state written to ``sn`` (a different array:
-    state goes in and comes out, and a loop that reads and writes one array cannot be
-    vectorised without run-time alias checks that fail); outputs ``tau (3, lanes)`` and
-    ``dg (n_diag, lanes)``; lane ``l`` (``slice(None)`` in numpy, an int in the engine).
+    Subclasses are frozen dataclasses that define ``law_n`` (a ``register_jitable``
+    function of the law interface, :mod:`ltsmc.controllers.interface`: ``law_n(c, g, m,
+    d, lanes)``, on every arm, the paper's PUMA included), ``gains``, ``state_size``,
+    ``diagnostics`` (names and widths), :meth:`options` (discrete choices shared by a
+    batch, as ints) and :meth:`needs_tanh`.  The law's state goes in as ``c.st`` and comes
+    out as ``c.sn`` (a different array: a loop that reads and writes one array cannot be
+    vectorised without run-time alias checks that fail).
     """
 
-    law_id: ClassVar[int]
-    law: ClassVar[Callable]
-    #: the law on an n-joint arm (nominal model an :class:`ltsmc.arms.Arm`), if any
+    #: the law (interface form; the older 15-argument per-lane form still runs)
     law_n: ClassVar[Callable | None] = None
     #: widths are numbers or ``"n"`` (one value per joint)
     state_size: ClassVar[int | str] = 0
@@ -186,13 +179,12 @@ class Controller:
         sn = st.copy()
         tau = np.empty((batch, n))
         dg = np.empty((batch, self.diagnostics_size()))
-        if getattr(self.model, "description", None) is not None:      # a generic arm
-            from ..engine_arm import nominal
-            from .interface import law_layouts, positional
-            law = positional(type(self).law_n, law_layouts(self))
-            nm = nominal(self.model.description.mdh, n, np.asarray(self.model.params), batch)
-        else:
-            law, nm = type(self).law, self.model.params[:, None]
+        from ..engine_arm import nominal
+        from .interface import EXPLICIT, law_layouts, positional
+        law = positional(type(self).law_n, law_layouts(self))
+        desc = getattr(self.model, "description", None)        # None: the explicit PUMA
+        nm = nominal(EXPLICIT if desc is None else desc.mdh, n,
+                     np.asarray(self.model.params), batch)
         law(self.options(), self.gains_vector()[:, None], nm, dt, bn(q).T, bn(qd).T,
             bn(q_d).T, bn(qd_d).T, bn(qdd_d).T, st.T, sn.T, tau.T, dg.T, slice(None), True)
         return ControlOutput(tau, sn, self.split_diagnostics(dg))

@@ -18,17 +18,6 @@ from .base import Controller
 
 
 @register_jitable(**sl.JIT)
-def computed_torque_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """Computed-torque law on lane ``l`` of lane-major arrays."""
-    t = sl.terms(ph, l, q[1, l], q[2, l])
-    n = sl.bias(t, qd[0, l], qd[1, l], qd[2, l])
-    a0 = rdd[0] + g[3, l] * (rd[0] - qd[0, l]) + g[0, l] * (r[0] - q[0, l])
-    a1 = rdd[1] + g[4, l] * (rd[1] - qd[1, l]) + g[1, l] * (r[1] - q[1, l])
-    a2 = rdd[2] + g[5, l] * (rd[2] - qd[2, l]) + g[2, l] * (r[2] - q[2, l])
-    tau[0, l], tau[1, l], tau[2, l] = sl.model_torque(t, n, a0, a1, a2, 0.0, 0.0, 0.0, 0)
-
-
-@register_jitable(**sl.JIT)
 def computed_torque_law_n(c, g, m, d, lanes):
     """Computed torque on any arm: ``tau = M^ (qdd_d + Kv ed + Kp e) + N^`` (one RNEA)."""
     for i in range(c.n):
@@ -51,10 +40,8 @@ class ComputedTorque(Controller):
     Kv: tuple[float, float, float] = (20.0, 20.0, 20.0)
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
-    law_id: ClassVar[int] = 0
     #: the gains vector, in order (the law functions index it with these widths)
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = (("Kp", "n"), ("Kv", "n"))
-    law = staticmethod(computed_torque_law)
     law_n = staticmethod(computed_torque_law_n)
 
     def __post_init__(self) -> None:

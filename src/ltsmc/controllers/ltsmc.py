@@ -59,45 +59,6 @@ def alpha_of(law, a, lo, hi, k_alpha, step, allow_tanh):
 
 
 @register_jitable(**sl.JIT)
-def _alpha(o, g, n, i, a, l, allow_tanh):
-    return alpha_of(o[_LAW], a, g[4 * n + 1, l], g[4 * n + 2, l], g[4 * n, l],
-                    g[4 * n + 3 + i, l], allow_tanh)
-
-
-@register_jitable(**sl.JIT)
-def _ltsmc_joint(o, g, n, i, dt, q, qd, r, rd, rdd, st, l, allow_tanh):
-    e = r[i] - q[i, l]
-    ed = rd[i] - qd[i, l]
-    integral = sl.integrate_error(o[_INTEG], st[i, l], e, dt)
-    ka = g[4 * n, l]
-    alpha = _alpha(o, g, n, i, ka * e + ed + 0.5 * ka * ka * integral, l, allow_tanh)
-    lam = g[_LAM * n + i, l]
-    phi = g[_PHI * n + i, l]
-    if o[_ON] == 0:
-        lam_t = lam * alpha
-    else:
-        lam_t = lam + 0.0 * alpha
-        phi = phi * alpha
-    s = lam_t * e + ed
-    acc = rdd[i] + lam_t * ed
-    rob = g[_K * n + i, l] * sl.psi(o[_SW], s, phi, allow_tanh) + g[_KD * n + i, l] * s
-    return integral, alpha, lam_t, s, acc, rob
-
-
-@register_jitable(**sl.JIT)
-def ltsmc_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """LTSMC law on lane ``l`` of lane-major arrays (see module docstring)."""
-    i0, al0, l0, s0, a0, r0 = _ltsmc_joint(o, g, 3, 0, dt, q, qd, r, rd, rdd, st, l, allow_tanh)
-    i1, al1, l1, s1, a1, r1 = _ltsmc_joint(o, g, 3, 1, dt, q, qd, r, rd, rdd, st, l, allow_tanh)
-    i2, al2, l2, s2, a2, r2 = _ltsmc_joint(o, g, 3, 2, dt, q, qd, r, rd, rdd, st, l, allow_tanh)
-    sn[0, l], sn[1, l], sn[2, l] = i0, i1, i2
-    sl.sliding_output(ph, q, qd, a0, a1, a2, r0, r1, r2, s0, s1, s2, g[3 * _K, l],
-                      g[3 * _K + 1, l], g[3 * _K + 2, l], o[_UNITS], tau, dg, l)
-    dg[7, l], dg[8, l], dg[9, l] = al0, al1, al2
-    dg[10, l], dg[11, l], dg[12, l] = l0, l1, l2
-
-
-@register_jitable(**sl.JIT)
 def ltsmc_law_n(c, g, m, d, lanes):
     """LTSMC on any arm (the law interface, :mod:`ltsmc.controllers.interface`):
 
@@ -166,12 +127,10 @@ class LTSMC(Controller):
     step_size: tuple[float, float, float] = (5.0, 5.0, 5.0)
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
-    law_id: ClassVar[int] = 2
     #: the gains vector, in order (the law functions index it with these widths)
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = (
         ("lam", "n"), ("K", "n"), ("K_D", "n"), ("phi", "n"), ("K_alpha", 1),
         ("alpha_bounds", 2), ("step_size", "n"))
-    law = staticmethod(ltsmc_law)
     law_n = staticmethod(ltsmc_law_n)
     state_size: ClassVar[int | str] = "n"
     diagnostics: ClassVar[tuple[tuple[str, int | str], ...]] = (

@@ -37,31 +37,6 @@ SURFACES = {"pd": 0, "pid": 1}
 
 
 @register_jitable(**sl.JIT)
-def _smc_joint(o, g, n, i, dt, q, qd, r, rd, rdd, st, l, allow_tanh):
-    e = r[i] - q[i, l]
-    ed = rd[i] - qd[i, l]
-    integral = sl.integrate_error(o[_INTEG], st[i, l], e, dt)
-    lam = g[_LAM * n + i, l]
-    li = 0.25 * lam * lam * o[_SURF]       # (lam/2)^2 for the PID surface, 0 for PD
-    s = lam * e + ed + li * integral
-    acc = rdd[i] + lam * ed + li * e
-    rob = (g[_K * n + i, l] * sl.psi(o[_SW], s, g[_PHI * n + i, l], allow_tanh)
-           + g[_KD * n + i, l] * s)
-    return integral, s, acc, rob
-
-
-@register_jitable(**sl.JIT)
-def smc_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """SMC law on lane ``l`` of lane-major arrays (see module docstring)."""
-    i0, s0, a0, r0 = _smc_joint(o, g, 3, 0, dt, q, qd, r, rd, rdd, st, l, allow_tanh)
-    i1, s1, a1, r1 = _smc_joint(o, g, 3, 1, dt, q, qd, r, rd, rdd, st, l, allow_tanh)
-    i2, s2, a2, r2 = _smc_joint(o, g, 3, 2, dt, q, qd, r, rd, rdd, st, l, allow_tanh)
-    sn[0, l], sn[1, l], sn[2, l] = i0, i1, i2
-    sl.sliding_output(ph, q, qd, a0, a1, a2, r0, r1, r2, s0, s1, s2, g[3 * _K, l],
-                      g[3 * _K + 1, l], g[3 * _K + 2, l], o[_UNITS], tau, dg, l)
-
-
-@register_jitable(**sl.JIT)
 def smc_law_n(c, g, m, d, lanes):
     """SMC on any arm (the law interface, :mod:`ltsmc.controllers.interface`):
 
@@ -118,11 +93,9 @@ class SMC(Controller):
     integral: str = "continuous"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
-    law_id: ClassVar[int] = 1
     #: the gains vector, in order (the law functions index it with these widths)
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = (
         ("lam", "n"), ("K", "n"), ("K_D", "n"), ("phi", "n"))
-    law = staticmethod(smc_law)
     law_n = staticmethod(smc_law_n)
     state_size: ClassVar[int | str] = "n"
     diagnostics: ClassVar[tuple[tuple[str, int | str], ...]] = (("S", "n"), ("V", 1), ("eta", "n"))

@@ -31,33 +31,6 @@ _LAM, _K1, _K2 = 0, 1, 2      # blocks of n per-joint values
 
 
 @register_jitable(**sl.JIT)
-def _st_joint(g, n, i, dt, q, qd, r, rd, rdd, st, l):
-    e = r[i] - q[i, l]
-    ed = rd[i] - qd[i, l]
-    lam = g[_LAM * n + i, l]
-    s = lam * e + ed
-    sg = np.sign(s)
-    z = st[i, l] + g[_K2 * n + i, l] * sg * dt
-    v = g[_K1 * n + i, l] * np.sqrt(np.abs(s)) * sg + z
-    return z, s, rdd[i] + lam * ed + v
-
-
-@register_jitable(**sl.JIT)
-def super_twisting_law(o, g, ph, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """Super-twisting law on lane ``l`` of lane-major arrays."""
-    z0, s0, a0 = _st_joint(g, 3, 0, dt, q, qd, r, rd, rdd, st, l)
-    z1, s1, a1 = _st_joint(g, 3, 1, dt, q, qd, r, rd, rdd, st, l)
-    z2, s2, a2 = _st_joint(g, 3, 2, dt, q, qd, r, rd, rdd, st, l)
-    sn[0, l], sn[1, l], sn[2, l] = z0, z1, z2
-    t = sl.terms(ph, l, q[1, l], q[2, l])
-    n = sl.bias(t, qd[0, l], qd[1, l], qd[2, l])
-    tau[0, l], tau[1, l], tau[2, l] = sl.model_torque(t, n, a0, a1, a2, 0.0, 0.0, 0.0, 0)
-    dg[0, l], dg[1, l], dg[2, l] = s0, s1, s2
-    dg[3, l] = sl.lyapunov(t, s0, s1, s2)
-    dg[4, l], dg[5, l], dg[6, l] = z0, z1, z2
-
-
-@register_jitable(**sl.JIT)
 def super_twisting_law_n(c, g, m, d, lanes):
     """Super-twisting on any arm (the law interface): ``S = lam e + ed``,
     ``z <- z + k2 sign(S) dt``, ``tau = M^ (qdd_d + lam ed + k1 sqrt|S| sign(S) + z) + N^``."""
@@ -91,10 +64,8 @@ class SuperTwisting(Controller):
     k2: tuple[float, float, float] = (11.0, 11.0, 11.0)
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
-    law_id: ClassVar[int] = 3
     #: the gains vector, in order (the law functions index it with these widths)
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = (("lam", "n"), ("k1", "n"), ("k2", "n"))
-    law = staticmethod(super_twisting_law)
     law_n = staticmethod(super_twisting_law_n)
     state_size: ClassVar[int | str] = "n"
     diagnostics: ClassVar[tuple[tuple[str, int | str], ...]] = (("S", "n"), ("V", 1), ("z", "n"))

@@ -43,8 +43,11 @@ def continuous_run(sc: Scenario, t_end: float | None = None, rtol: float = 1e-3,
         raise ParameterError("controller", "continuous_run supports SMC and LTSMC with the "
                              "continuous error integral", kind)
     plant = Puma560(sc.plant)
-    law = type(ctrl).law
-    o, g, ph = ctrl.options(), ctrl.gains_vector()[:, None], ctrl.model.params[:, None]
+    from ..controllers.interface import EXPLICIT, law_layouts, positional
+    from ..engine_arm import nominal
+    law = positional(type(ctrl).law_n, law_layouts(ctrl))
+    o, g, ph = ctrl.options(), ctrl.gains_vector()[:, None], nominal(
+        EXPLICIT, 3, np.asarray(ctrl.model.params, dtype=np.float64), 1)
     n_dg = ctrl.diagnostics_size()
     t_end = float(sc.simulation.duration if t_end is None else t_end)
     hold = sc.disturbance.sample_time(sc.simulation.control_dt)
