@@ -69,7 +69,7 @@ def friction_flag(mdh: int, params: np.ndarray, n: int, fr: np.ndarray | None = 
 def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> li.Model:
     """The nominal-model workspace the n-joint laws receive (``interface.Model``)."""
     return li.Model(mdh, n, np.ascontiguousarray(np.broadcast_to(ph[:, None],
-                                                                 (ph.size, lanes))),
+                                                                    (ph.size, lanes))),
                     np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
                     np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)),
                     friction_flag(mdh, ph, n))
@@ -85,58 +85,81 @@ def _explicit_rows(P, Y1, Y2, W0, W1, W2, U0, U1, U2, A0, A1, A2, lanes):
 
 
 @register_jitable(error_model="numpy")
-def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
-    """Plant forward dynamics on ``lanes``: the arm's (RNEA + CRBA + Cholesky, its
-    friction in its parameters) or, for ``mdh = EXPLICIT``, the paper's explicit PUMA
-    formulas with the joint friction ``fr`` (``ltsmc.friction``); ``pf`` 0.0 leaves the
-    friction out (exactly: the plant has none).  The explicit plant's friction is formed
-    in ``Z`` in a loop of its own (its ``tanh`` is a libm call, which would keep the
-    dynamics loop scalar)."""
-    if mdh == EXPLICIT:
-        v = u
-        if pf != 0.0:
-            for i in range(3):
-                for c in lanes:
-                    Z[i, c] = u[i, c] - engine.friction_torque(fr, i, qd[i, c])
-            v = Z
-        _explicit_rows(pa, q[1], q[2], qd[0], qd[1], qd[2], v[0], v[1], v[2], out[0],
-                       out[1], out[2], lanes)
-    else:
-        R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, pf)
+def _plant_explicit(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
+    """The explicit PUMA plant's forward dynamics on ``lanes`` with the joint friction
+    ``fr`` (``ltsmc.friction``); ``pf`` 0.0 leaves the friction out (exactly: the plant
+    has none).  The friction is formed in ``Z`` in a loop of its own (its ``tanh`` is a
+    libm call, which would keep the dynamics loop scalar)."""
+    v = u
+    if pf != 0.0:
+        for i in range(3):
+            for c in lanes:
+                Z[i, c] = u[i, c] - engine.friction_torque(fr, i, qd[i, c])
+        v = Z
+    _explicit_rows(pa, q[1], q[2], qd[0], qd[1], qd[2], v[0], v[1], v[2], out[0], out[1],
+                   out[2], lanes)
 
 
 @register_jitable(error_model="numpy")
-def _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, lanes, fr, pf):
-    """``substeps`` classical RK4 steps of the plant on ``lanes`` with the torque ``u``
-    held; ``K`` (8 + 2, n, lanes) is scratch: k1..k4 of q and qd, the stage state.
+def _plant_rigid(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
+    """An arm's forward dynamics on ``lanes`` (RNEA + CRBA + Cholesky, its friction in
+    its parameters, left out when ``pf`` is 0.0)."""
+    R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, pf)
 
-    The four stages of all substeps are one loop with a run-time trip count around one
-    call of the dynamics, so that the compiler inlines it once (not four times: the
-    kernels compile several times faster, and run as fast)."""
-    for it in range(4 * substeps):
-        stage = it % 4
-        if stage == 0:
+
+@register_jitable(error_model="numpy")
+def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
+    """Plant forward dynamics by provider: the explicit PUMA for ``mdh = EXPLICIT``, else
+    the arm's (the numpy path; a kernel is built around one provider's RK4)."""
+    if mdh == EXPLICIT:
+        _plant_explicit(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf)
+    else:
+        _plant_rigid(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf)
+
+
+def _make_rk4(plant, name: str):
+    """The RK4 step around one ``plant`` function, named ``name`` (a module attribute:
+    the kernels' disk cache pickles it by name)."""
+    def rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, lanes, fr, pf):
+        """``substeps`` classical RK4 steps of the plant on ``lanes`` with the torque ``u``
+        held; ``K`` (8 + 2, n, lanes) is scratch: k1..k4 of q and qd, the stage state.
+
+        The four stages of all substeps are one loop with a run-time trip count around one
+        call of the dynamics, so that the compiler inlines it once (not four times: the
+        kernels compile several times faster, and run as fast)."""
+        for it in range(4 * substeps):
+            stage = it % 4
+            if stage == 0:
+                for i in range(n):
+                    for c in lanes:
+                        K[8, i, c] = q[i, c]
+                        K[9, i, c] = qd[i, c]
+            else:
+                f = 0.5 * h if stage < 3 else h
+                for i in range(n):
+                    for c in lanes:
+                        K[8, i, c] = q[i, c] + f * K[stage - 1, i, c]
+                        K[9, i, c] = qd[i, c] + f * K[4 + stage - 1, i, c]
+            plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, lanes, fr, pf)
             for i in range(n):
                 for c in lanes:
-                    K[8, i, c] = q[i, c]
-                    K[9, i, c] = qd[i, c]
-        else:
-            f = 0.5 * h if stage < 3 else h
-            for i in range(n):
-                for c in lanes:
-                    K[8, i, c] = q[i, c] + f * K[stage - 1, i, c]
-                    K[9, i, c] = qd[i, c] + f * K[4 + stage - 1, i, c]
-        _plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, lanes, fr, pf)
-        for i in range(n):
-            for c in lanes:
-                K[stage, i, c] = K[9, i, c]
-        if stage == 3:
-            for i in range(n):
-                for c in lanes:
-                    q[i, c] = q[i, c] + h / 6.0 * (K[0, i, c] + 2.0 * K[1, i, c]
-                                                    + 2.0 * K[2, i, c] + K[3, i, c])
-                    qd[i, c] = qd[i, c] + h / 6.0 * (K[4, i, c] + 2.0 * K[5, i, c]
-                                                      + 2.0 * K[6, i, c] + K[7, i, c])
+                    K[stage, i, c] = K[9, i, c]
+            if stage == 3:
+                for i in range(n):
+                    for c in lanes:
+                        q[i, c] = q[i, c] + h / 6.0 * (K[0, i, c] + 2.0 * K[1, i, c]
+                                                        + 2.0 * K[2, i, c] + K[3, i, c])
+                        qd[i, c] = qd[i, c] + h / 6.0 * (K[4, i, c] + 2.0 * K[5, i, c]
+                                                          + 2.0 * K[6, i, c] + K[7, i, c])
+
+    rk4.__qualname__ = rk4.__name__ = name
+    return register_jitable(error_model="numpy")(rk4)
+
+
+#: RK4 of the plant: by provider in numpy (``_rk4``), one provider per kernel
+_rk4 = _make_rk4(_plant, "_rk4")
+_rk4_explicit = _make_rk4(_plant_explicit, "_rk4_explicit")
+_rk4_rigid = _make_rk4(_plant_rigid, "_rk4_rigid")
 
 
 def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt, substeps,
@@ -199,6 +222,9 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
     o_nw = o_pw + NW * n + n * n + n      # nominal: W (NW, n), A, RB, S, T (n), M (n, n)
     rows = o_nw + NW * n + 4 * n + n * n
     LW = LANES
+    # one plant provider per kernel: a kernel holds only its own plant's dynamics (the
+    # explicit PUMA's SMC kernel compiled in 17 s instead of 21 s, as fast)
+    rk4 = _rk4_explicit if mdh == EXPLICIT else _rk4_rigid
 
     def block_loop(o, G, ph, P, mdh_, n_, R_, RD, RDD, noise, meas, ratio, dt,
                    substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
@@ -308,7 +334,7 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                 for i in range(n):
                     for l in lanes:
                         u[i, l] = ta[i, l] + noise[b0 + min(l, nl - 1), kd, i]
-                _rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
+                rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
                 n_alive -= engine.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
                 if n_alive == 0:
                     break
@@ -453,7 +479,10 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
              # friction left out of the plant / the model where neither has any (exact)
              friction_flag(mdh, P, n, rest[-1]), friction_flag(nom_mdh, ph, n), bool(tanh))
     kernel, folder = kernel_for(law_n, shape, layouts)
-    call = (o, G, ph, P, mdh, n, *rest, *margs)
+    # a read-only input (a broadcast view: q0 of a single run) is another numba type, and
+    # so another compile of the same kernel: inputs are made writable copies
+    call = tuple(np.array(a) if isinstance(a, np.ndarray) and not a.flags.writeable else a
+                 for a in (o, G, ph, P, mdh, n, *rest, *margs))
     empty = np.empty((0, 0, 0))
     sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0))
     try:
