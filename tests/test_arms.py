@@ -344,9 +344,12 @@ def test_arm_parameters_do_not_depend_on_the_machines_blas():
     import sys
     if platform.machine() not in ("x86_64", "AMD64"):
         pytest.skip("OPENBLAS_CORETYPE=Prescott is an x86-64 kernel set")
-    out = []
-    for core in ("", "Prescott"):
-        env = {**os.environ, "OPENBLAS_CORETYPE": core}
-        out.append(subprocess.run([sys.executable, "-c", _PARAMS_DIGEST], env=env,
-                                  capture_output=True, text=True, check=True).stdout)
-    assert out[0] == out[1] and len(out[0]) == 41
+    import contextlib
+    import io
+    here = io.StringIO()
+    with contextlib.redirect_stdout(here):
+        exec(_PARAMS_DIGEST, {})                     # noqa: S102 - this module's text
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Prescott"}
+    other = subprocess.run([sys.executable, "-c", _PARAMS_DIGEST], env=env,
+                           capture_output=True, text=True, check=True).stdout
+    assert here.getvalue() == other and len(other) == 41

@@ -93,20 +93,17 @@ def _limit_vector_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
     g = _G_MAKE(G)
     for b0 in range(lo, hi, W):
         nl = min(W, hi - b0)
-        q = np.zeros((3, W))
-        qd = np.zeros((3, W))
-        st = np.zeros((3, W))
-        sn = np.zeros((3, W))
-        tau = np.empty((3, W))
-        dg = np.empty((7, W))
-        U = np.empty((3, W))
-        K = np.empty((10, 3, W))
-        Wp = np.zeros((1, 3, W))            # the rigid-body plant's work rows (unused here)
-        Mp = np.zeros((3, 3, W))
-        Zp = np.zeros((3, W))
-        nm = li.Model(li.EXPLICIT, 3, PH, np.zeros((1, 3, W)), np.zeros((3, W)),
-                      np.zeros((3, W)), np.zeros((3, W)), np.zeros((3, W)),
-                      np.zeros((3, 3, W)), 0.0)
+        # every per-lane array a row-slice of one buffer with constant offsets (as in the
+        # engine: separate arrays are unrelated pointers, and the lane loops stay scalar)
+        WS = np.zeros((82, W))
+        q, qd, st, sn, tau = WS[0:3], WS[3:6], WS[6:9], WS[9:12], WS[12:15]
+        dg, U = WS[15:22], WS[22:25]
+        K = WS[25:55].reshape((10, 3, W))
+        Wp = WS[55:58].reshape((1, 3, W))  # the rigid-body plant's work rows (unused here)
+        Zp = WS[58:61]
+        Mp = WS[61:70].reshape((3, 3, W))
+        nm = li.Model(li.EXPLICIT, 3, PH, Wp, WS[70:73], WS[73:76], WS[76:79], WS[79:82],
+                      Mp, 0.0)
         for k in range(n - 1):
             smc_law_n(li.Context(3, dt, o, q, qd, R[k], RD[k], RDD[k], st, sn, tau, False), g,
                       nm, _D_MAKE(dg), lanes)
@@ -149,8 +146,9 @@ def _limit_args(batch: int, duration: float):
             np.empty((3, batch)))
 
 
-def _run_limit(fn, args, batch: int, threads: int) -> None:
-    engine.compile_for(fn, (*args, 0, 0))
+def _run_limit(fn, args, batch: int, threads: int, options: tuple = engine._LLVM_OPTIONS
+               ) -> None:
+    engine.compile_for(fn, (*args, 0, 0), options)
     bounds = np.linspace(0, batch, threads + 1).round().astype(int)
     bounds = [min(batch, int(-(-b // engine.LANES) * engine.LANES)) for b in bounds]
     spans = [(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
@@ -278,8 +276,8 @@ def run_bench(batch: int = 1000, duration: float = 10.0, threads: int = 2, repea
 
     say("limit loops ...")
     largs = _limit_args(batch, duration)
-    rows["limit_vector"] = _best(lambda: _run_limit(_limit_vector, largs, batch, threads),
-                                 repeat)
+    rows["limit_vector"] = _best(lambda: _run_limit(_limit_vector, largs, batch, threads,
+                                                    engine_arm._LLVM_OPTIONS), repeat)
     rows["limit_scalar"] = _best(lambda: _run_limit(_limit_scalar, largs, batch, threads), 1)
 
     peak_mb = None

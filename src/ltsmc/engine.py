@@ -176,14 +176,14 @@ _LLVM_DEFAULTS = ("-inline-threshold=250", "-runtime-memory-check-threshold=8",
 _compiled: set = set()
 
 
-def compile_for(dispatcher, args: tuple) -> None:
+def compile_for(dispatcher, args: tuple, options: tuple = _LLVM_OPTIONS) -> None:
     """Compile ``dispatcher`` for the types of ``args`` (or load it from the disk cache)
-    under :data:`_LLVM_OPTIONS`, once per process."""
+    under the LLVM ``options`` (default :data:`_LLVM_OPTIONS`), once per process."""
     key = (id(dispatcher), tuple(numba.typeof(a) for a in args))
     if key in _compiled:
         return
     import llvmlite.binding as llvm
-    for opt in _LLVM_OPTIONS:
+    for opt in options:
         llvm.set_option("ltsmc", opt)
     try:
         dispatcher.compile(key[1])
