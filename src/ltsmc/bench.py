@@ -35,7 +35,7 @@ from typing import Any, Callable
 import numba
 import numpy as np
 
-from . import engine, engine_arm
+from . import engine, engine_arm, providers
 from ._kernelcache import kernel_cache
 from ._validation import ParameterError
 from .controllers import interface as li
@@ -112,8 +112,8 @@ def _limit_vector_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
             for i in range(3):
                 for l in lanes:
                     U[i, l] = tau[i, l] + noise[kd, i, b0 + min(l, nl - 1)]
-            engine_arm._rk4_explicit(P, li.EXPLICIT, 3, q, qd, U, dt, 1, K, Wp, Mp, Zp,
-                                     lanes, fr, 0.0)
+            providers._rk4_explicit(P, li.EXPLICIT, 3, q, qd, U, dt, 1, K, Wp, Mp, Zp,
+                                    lanes, fr, 0.0)
         for i in range(3):
             for l in range(nl):
                 out[i, b0 + l] = q[i, l]

@@ -120,7 +120,7 @@ def _accel_f(p, c, y1, y2, w0, w1, w2, u0, u1, u2, fr):
 def rk4_step(p, c, x0, x1, x2, v0, v1, v2, u0, u1, u2, h, fr):
     """One classical RK4 step of ``q' = v, v' = M^-1 (u - N - F(v))`` with ``u`` held
     (numpy: the tests' integrator of the explicit PUMA, and the bench's one-run-at-a-time
-    limit loop; the engine's lanes run the same operations in ``engine_arm._rk4``); ``fr``
+    limit loop; the engine's lanes run the same operations in ``providers._rk4``); ``fr``
     the friction vector (``ltsmc.friction``)."""
     a10, a11, a12 = _accel_f(p, c, x1, x2, v0, v1, v2, u0, u1, u2, fr)
     hh = 0.5 * h
