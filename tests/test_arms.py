@@ -1,5 +1,9 @@
 """Arms with n joints: the generic rigid-body algorithms (RNEA, CRBA, forward dynamics)
 against roboticstoolbox-python, closed forms, the explicit PUMA model and physics.
+
+roboticstoolbox is an optional extra: the two tests that compare with it skip, saying so,
+when it is missing; the physics tests (mass matrix, Christoffel consistency, energy) run
+without it.
 """
 
 import math
@@ -13,9 +17,14 @@ from ltsmc._validation import ParameterError
 from ltsmc.arms.description import ArmDescription, Link, lock_joints
 from ltsmc.arms.interop import to_roboticstoolbox as to_rtb
 
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")
-    import roboticstoolbox as rtb
+
+def _rtb():
+    """roboticstoolbox, or skip the test with the reason (an optional extra)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return pytest.importorskip("roboticstoolbox",
+                                   reason="roboticstoolbox-python is not installed "
+                                   "(pip install ltsmc[rtb])")
 
 GENERIC = ["planar-2", "puma560-6", "panda"]
 N_STATES = 100
@@ -40,6 +49,7 @@ def test_generic_dynamics_match_roboticstoolbox(name):
     description at 100 random states, to 1e-10."""
     arm = arms.load(name)
     q, qd, qdd = _states(arm.n)
+    _rtb()
     M, G, tau = _rtb_dynamics(to_rtb(arm.description), q, qd, qdd)
     np.testing.assert_allclose(arm.mass_matrix(q), M, rtol=0, atol=1e-10)
     np.testing.assert_allclose(arm.gravity_torque(q), G, rtol=0, atol=1e-10)
@@ -54,7 +64,7 @@ def test_shipped_data_match_the_toolbox_models(name, model):
     parameters.  Friction off on the toolbox side (our arm files carry none)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        robot = getattr(rtb.models.DH, model)().nofriction(coulomb=True, viscous=True)
+        robot = getattr(_rtb().models.DH, model)().nofriction(coulomb=True, viscous=True)
     arm = arms.load(name)
     q, qd, qdd = _states(arm.n, 30, seed=1)
     M, G, tau = _rtb_dynamics(robot, q, qd, qdd)

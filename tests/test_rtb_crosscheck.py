@@ -14,9 +14,16 @@ import pytest
 
 from ltsmc.models import Puma560, Puma560Constants
 
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")
-    from roboticstoolbox import DHRobot, RevoluteMDH
+
+
+def _toolbox_module():
+    """roboticstoolbox, or skip with the reason (an optional extra; the link data and the
+    fit below do not need it, and test_arms uses them without it)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return pytest.importorskip("roboticstoolbox",
+                                   reason="roboticstoolbox-python is not installed "
+                                   "(pip install ltsmc[rtb])")
 
 PUB = Puma560Constants.published()
 GEAR = (-62.6111, 107.815, -53.7063, 76.0364, 71.923, 76.686)
@@ -35,8 +42,7 @@ def akb_link_data(izz3: float = 0.066):
     return geo, mass, com, inertia
 
 
-def akb_link_level_arm(izz3: float = 0.066, corke_jm: bool = False, payload: float = 0.0
-                       ) -> "DHRobot":
+def akb_link_level_arm(izz3: float = 0.066, corke_jm: bool = False, payload: float = 0.0):
     """Spec §3.1 frames and §8.2 link data.  By default Jm = Im / G^2, so that the toolbox's
     reflected motor inertia equals AKB's identified Im exactly (spec §7.6); with
     ``corke_jm`` the motor inertias of ``mdl_puma560akb`` (as in the spec's §8.2 tables)."""
@@ -54,10 +60,11 @@ def akb_link_level_arm(izz3: float = 0.066, corke_jm: bool = False, payload: flo
         ixx = inertia[5][0] + m6 * (rz6 - cz) ** 2 + payload * cz**2
         mass[5], com[5] = m6 + payload, (0, 0, cz)
         inertia[5] = (ixx, ixx, inertia[5][2])
-    links = [RevoluteMDH(alpha=al, a=a, d=d, m=m, r=list(r), I=[*I, 0, 0, 0], Jm=j, G=g,
-                         B=0.0, Tc=[0.0, 0.0])
+    tb = _toolbox_module()
+    links = [tb.RevoluteMDH(alpha=al, a=a, d=d, m=m, r=list(r), I=[*I, 0, 0, 0], Jm=j,
+                            G=g, B=0.0, Tc=[0.0, 0.0])
              for (al, a, d), m, r, I, j, g in zip(geo, mass, com, inertia, jm, GEAR)]
-    robot = DHRobot(links, name="AKB link level")
+    robot = tb.DHRobot(links, name="AKB link level")
     robot.gravity = [0, 0, -9.81]
     return robot
 
