@@ -245,20 +245,22 @@ def _torque_limit(info: dict) -> tuple[float, ...] | None:
 
 
 def _boundary_layer(info: dict) -> tuple[float, ...] | None:
-    gains = info.get("gains", {})
-    if info.get("controller") == "AdaptiveSMC":
-        return tuple(gains["phi"])
-    if gains.get("switching") in ("sat", "tanh"):
-        return tuple(gains["phi"])
-    return None
+    """The boundary layer of a recorded trajectory's law, from its info (the controller's
+    class name and gains): the shipped class's ``boundary_layer_from``, else the default
+    rule (``Controller.boundary_layer_from``)."""
+    from . import controllers
+    from .controllers.base import Controller
+    cls = getattr(controllers, str(info.get("controller")), None)
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        cls = Controller
+    return cls.boundary_layer_from(info.get("gains", {}))
 
 
 def boundary_layer_rows(controller, G: Array | None = None) -> NDArray[np.float64] | None:
     """The boundary layer of the reaching time, one row per run ``(B, n)``, or one row
     for all ``(1, n)``; None for sign switching.  With ``G`` (each run's gains, the rows
     of a tuning batch) each run's own ``phi`` is read from its gains row."""
-    phi = _boundary_layer({"controller": type(controller).__name__,
-                           "gains": controller.describe()})
+    phi = controller.boundary_layer()
     if phi is None:
         return None
     layout = controller.gains_layout()

@@ -77,6 +77,11 @@ class AdaptiveSMC(Controller):
 
     joint_specific_defaults: ClassVar[tuple[str, ...]] = ("lam",)
 
+    @classmethod
+    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
+        """Always ``phi``: the law saturates ``S / phi`` and adapts outside it."""
+        return tuple(gains["phi"])
+
     def __post_init__(self) -> None:
         self._resolve_joint_defaults("adaptive-smc")
         for name in ("lam", "gamma", "phi", "K0", "K_max"):

@@ -89,6 +89,19 @@ class Controller:
         """Whether the options reach a ``tanh`` (the engine cannot vectorise those)."""
         return False
 
+    @classmethod
+    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
+        """The boundary layer ``phi`` of the reaching-time metric for a law with these
+        gains (``describe()``'s dict), or None when the law has none: by default ``phi``
+        under sat or tanh switching, none under sign."""
+        if gains.get("switching") in ("sat", "tanh") and "phi" in gains:
+            return tuple(gains["phi"])
+        return None
+
+    def boundary_layer(self) -> tuple[float, ...] | None:
+        """:meth:`boundary_layer_from` of this controller's gains."""
+        return type(self).boundary_layer_from(self.describe())
+
     @property
     def n(self) -> int:
         """Joints of the nominal model (3 for the paper's PUMA model)."""
