@@ -258,3 +258,18 @@ def test_old_kernel_caches_are_pruned_and_used_ones_kept(tmp_path, monkeypatch):
         pass
     assert not (tmp_path / "arms-1111111111111111").exists()
     assert (tmp_path / "arms-2222222222222222").is_dir()
+
+
+def test_the_puma_starts_at_rest_at_zero_and_an_arm_where_its_reference_starts():
+    """Spec §3: the paper's PUMA starts at q = q̇ = 0 whatever the reference (a sine with an
+    offset included); a generic arm starts at rest at the reference's start."""
+    from ltsmc import arms
+    ref = Sine(offset=(0.5, -0.25, 0.1))
+    puma = simulate(SMC(), reference=ref, duration=0.01, engine_name="reference",
+                    metrics=False)
+    np.testing.assert_array_equal(puma.q[0, 0], 0.0)
+    np.testing.assert_array_equal(puma.qd[0, 0], 0.0)
+    arm = arms.load("planar-2")
+    on_arm = simulate(SMC(model=arm), reference=Sine(offset=(0.5, -0.25), joints=2),
+                      duration=0.01, engine_name="reference", metrics=False)
+    np.testing.assert_array_equal(on_arm.q[0, 0], [0.5, -0.25])

@@ -120,8 +120,10 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     opts = opts + (0,) * (engine.N_OPTIONS - len(opts))
     st0 = np.ascontiguousarray(controller.initial_state(n_runs) if gains is None else
                                controller.initial_state_from_gains(G), dtype=np.float64)
-    # the arm starts at rest where the reference starts (its `initial` level, else q_d(0))
-    start = np.asarray(getattr(reference, "initial", R[0]), dtype=np.float64)
+    # the paper's PUMA starts at rest at q = 0 (spec §3); an arm at rest where the
+    # reference starts (its `initial` level, else q_d(0): the Panda's joint 4 has no 0)
+    start = np.zeros(n) if explicit else np.asarray(getattr(reference, "initial", R[0]),
+                                                   dtype=np.float64)
     q0 = np.ascontiguousarray(np.broadcast_to(start, (n_runs, n)))
     qd0 = np.zeros((n_runs, n))
     if getattr(type(controller), "law_n", None) is None:
