@@ -43,8 +43,17 @@ def test_in_loop_metrics_equal_the_per_run_definitions(ctrl):
 
 
 @pytest.mark.parametrize("name", shipped_scenarios())
-def test_in_loop_metrics_of_every_shipped_scenario(name):
+def test_in_loop_metrics_of_every_shipped_scenario(name, monkeypatch):
+    """The fast engine's metrics (accumulated in its loop, on every arm) equal the
+    sample-based definitions; the run is made with the sample-based function disabled, so
+    the two sides cannot be the same computation."""
+    import ltsmc.metrics as M
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the fast engine computed its metrics from samples")
+    monkeypatch.setattr(M, "metrics_from_samples", forbidden)
     tr = load_scenario(shipped_scenario_path(name)).run(record_every=1)
+    monkeypatch.undo()
     assert_metrics_equal(tr.metrics, metrics_from_samples(tr))
 
 
