@@ -50,8 +50,9 @@ SCENARIO = "paper-smc-noise"
 # ------------------------------------------------------------------------ limit loops
 # The shipped SMC law (the law interface) on the explicit PUMA, without recording, metrics
 # or divergence checks; gains and diagnostics by the names SMC declares.
-_G_MAKE = li.named_rows("Gains", li.law_layouts(SMC())[0])[1]
-_D_MAKE = li.named_rows("Diagnostics", li.law_layouts(SMC())[1])[1]
+_LAYOUTS = li.law_layouts(SMC())
+_G_MAKE = li.named_rows("Gains", _LAYOUTS[0])[1]
+_D_MAKE = li.named_rows("Diagnostics", _LAYOUTS[1])[1]
 
 
 def _limit_scalar_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi):
@@ -119,7 +120,8 @@ def _limit_vector_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
                 out[i, b0 + l] = q[i, l]
 
 
-with kernel_cache(f"bench-{engine_arm._digest()}"):
+_CACHE = f"bench-{engine_arm._digest()}"
+with kernel_cache(_CACHE):
     _limit_scalar = numba.njit(cache=True, nogil=True, error_model="numpy")(_limit_scalar_py)
     _limit_vector = numba.njit(cache=True, nogil=True, error_model="numpy")(_limit_vector_py)
 
@@ -148,7 +150,7 @@ def _limit_args(batch: int, duration: float):
 
 def _run_limit(fn, args, batch: int, threads: int, options: tuple = engine._LLVM_OPTIONS
                ) -> None:
-    engine.compile_for(fn, (*args, 0, 0), options)
+    engine_arm._compile(fn, _CACHE, tuple(numba.typeof(a) for a in (*args, 0, 0)), options)
     bounds = np.linspace(0, batch, threads + 1).round().astype(int)
     bounds = [min(batch, int(-(-b // engine.LANES) * engine.LANES)) for b in bounds]
     spans = [(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]

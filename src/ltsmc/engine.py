@@ -160,8 +160,8 @@ def integrate(p, q, qd, u0, u1, u2, h, substeps, fr=None):
 # LLVM settings for compiling ltsmc's kernels: inline everything into the kernel (a law,
 # its model calls and the RK4 stage that stay calls see their arrays as unrelated pointers,
 # and their lane loops stay scalar: measured on the paper's SMC, 1000 runs x 10 s, one
-# thread, the kernel took 2.75 s with numba's threshold of 20000 for the explicit PUMA and
-# 1.86 s with 400000, at the same compile time), and allow the vectoriser enough run-time
+# thread, the kernel took 2.75 s with the former threshold of 20000 for the explicit PUMA
+# and 1.86 s with 400000, at the same compile time), and allow the vectoriser enough run-time
 # alias checks for the block buffers.  Set only while a kernel compiles, then put back.
 _LLVM_OPTIONS = ("-inline-threshold=400000", "-runtime-memory-check-threshold=1024",
                  "-memory-check-merge-threshold=1024",
@@ -171,26 +171,6 @@ _LLVM_DEFAULTS = ("-inline-threshold=250", "-runtime-memory-check-threshold=8",
                   "-memory-check-merge-threshold=100",
                   "-pragma-vectorize-memory-check-threshold=128",
                   "-vectorize-memory-check-threshold=128")
-
-
-_compiled: set = set()
-
-
-def compile_for(dispatcher, args: tuple, options: tuple = _LLVM_OPTIONS) -> None:
-    """Compile ``dispatcher`` for the types of ``args`` (or load it from the disk cache)
-    under the LLVM ``options`` (default :data:`_LLVM_OPTIONS`), once per process."""
-    key = (id(dispatcher), tuple(numba.typeof(a) for a in args))
-    if key in _compiled:
-        return
-    import llvmlite.binding as llvm
-    for opt in options:
-        llvm.set_option("ltsmc", opt)
-    try:
-        dispatcher.compile(key[1])
-    finally:
-        for opt in _LLVM_DEFAULTS:
-            llvm.set_option("ltsmc", opt)
-    _compiled.add(key)
 
 
 def run_chunks(one, chunks: list[tuple[int, int]], threads: int) -> None:

@@ -70,7 +70,7 @@ def friction_flag(mdh: int, params: np.ndarray, n: int, fr: np.ndarray | None = 
 def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> li.Model:
     """The nominal-model workspace the n-joint laws receive (``interface.Model``)."""
     return li.Model(mdh, n, np.ascontiguousarray(np.broadcast_to(ph[:, None],
-                                                                    (ph.size, lanes))),
+                                                                 (ph.size, lanes))),
                     np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
                     np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)),
                     friction_flag(mdh, ph, n))
@@ -81,8 +81,8 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
                   act_lim, act_step, act_alpha, TAUC, fr) -> None:
     """Reference execution for an n-joint arm: Python over time, numpy over the batch.
 
-    The loop is :func:`ltsmc.engine.reference_loop`; ``nm`` the nominal-model tuple (:func:`nominal`, lanes = B), ``P (1 or B, n_params)`` the plant's
-    arm parameters, ``mdh`` its DH convention; the actuator ``act_*`` (``engine.actuate``,
+    The loop is :func:`ltsmc.engine.reference_loop`; ``nm`` the nominal-model tuple
+    (:func:`nominal`, lanes = B), ``P (1 or B, n_params)`` the plant's arm parameters, ``mdh`` its DH convention; the actuator ``act_*`` (``engine.actuate``,
     ``act_mode`` 0: ideal) with the command recorded in ``TAUC (B, n_rec or 0, n)``;
     ``fr`` the joint friction of the explicit PUMA plant (``ltsmc.friction``)."""
     n_runs = q0.shape[0]
@@ -356,10 +356,11 @@ def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
     return _kernels[key]
 
 
-def _compile(kernel, folder, sig) -> None:
-    """Compile (or load from the disk cache) under :data:`_LLVM_OPTIONS`."""
+def _compile(kernel, folder, sig, options: tuple = _LLVM_OPTIONS) -> None:
+    """Compile ``kernel`` for ``sig`` (or load it from the disk cache in ``folder``) under
+    the LLVM ``options`` (default :data:`_LLVM_OPTIONS`), every option put back after."""
     import llvmlite.binding as llvm
-    for opt in _LLVM_OPTIONS:
+    for opt in options:
         llvm.set_option("ltsmc", opt)
     try:
         with kernel_cache(folder) if folder is not None else nullcontext():

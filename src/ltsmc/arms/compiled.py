@@ -66,8 +66,8 @@ def _lanes(params: NDArray, *xs: ArrayLike) -> tuple[NDArray, ...]:
 
 
 def _run(dispatcher, args):
-    # numba's default LLVM options: under the PUMA kernel's inlining and alias-check budget
-    # (engine.compile_for) these loops gave wrong results for batches > 1 once the URDF
+    # numba's default LLVM options: under the former PUMA kernel's inlining and alias-check
+    # budget these loops gave wrong results for batches > 1 once the URDF
     # branch was added to link_transform (measured; the plain compile is correct and the
     # tests check it bit for bit against numpy)
     dispatcher.compile(tuple(numba.typeof(a) for a in args))

@@ -46,7 +46,7 @@ def continuous_run(sc: Scenario, t_end: float | None = None, rtol: float = 1e-3,
     from ..controllers.interface import EXPLICIT, law_layouts, positional
     from ..engine_arm import nominal
     law = positional(type(ctrl).law_n, law_layouts(ctrl))
-    o, g, ph = ctrl.options(), ctrl.gains_vector()[:, None], nominal(
+    o, g, nm = ctrl.options(), ctrl.gains_vector()[:, None], nominal(
         EXPLICIT, 3, np.asarray(ctrl.model.params, dtype=np.float64), 1)
     n_dg = ctrl.diagnostics_size()
     t_end = float(sc.simulation.duration if t_end is None else t_end)
@@ -60,7 +60,7 @@ def continuous_run(sc: Scenario, t_end: float | None = None, rtol: float = 1e-3,
         st = x[6:9, None].copy()
         tau = np.empty((3, 1))
         dg = np.empty((n_dg, 1))
-        law(o, g, ph, 0.0, x[0:3, None], x[3:6, None], r, rd, rdd, st, st.copy(), tau, dg,
+        law(o, g, nm, 0.0, x[0:3, None], x[3:6, None], r, rd, rdd, st, st.copy(), tau, dg,
             slice(None), True)
         return tau[:, 0], r - x[0:3]
 
