@@ -14,7 +14,8 @@ import pytest
 
 from ltsmc import arms
 from ltsmc._validation import ParameterError
-from ltsmc.arms.description import ArmDescription, Link, lock_joints
+from ltsmc.arms.arm import lock_joints
+from ltsmc.arms.description import ArmDescription, Link
 from ltsmc.arms.interop import to_roboticstoolbox as to_rtb
 
 
@@ -332,7 +333,7 @@ def test_shipped_arm_files_are_installed_as_package_data():
 _PARAMS_DIGEST = """
 import hashlib
 from ltsmc import arms
-from ltsmc.arms.description import lock_joints
+from ltsmc.arms.arm import lock_joints
 h = hashlib.sha1()
 for name in ("panda", "puma560-6", "planar-2"):
     d = arms.load(name).description

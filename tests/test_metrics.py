@@ -137,13 +137,16 @@ def test_batched_spectra_equal_the_per_run_periodogram_on_an_arm():
 
 def test_the_boundary_layer_is_each_law_s_own_declaration_not_a_name_in_metrics():
     """``Controller.boundary_layer_from``: phi under sat/tanh, none under sign, always phi
-    for AdaptiveSMC; a recorded trajectory's info gives the same answer as the object."""
+    for AdaptiveSMC; the simulator records it in the trajectory's info, where the
+    metrics read it (they know no controller)."""
     from ltsmc.controllers import SMC, AdaptiveSMC
-    from ltsmc.metrics import _boundary_layer, boundary_layer_rows
+    from ltsmc.metrics import _phi_rows, boundary_layer_rows
     for c, want in ((SMC(switching="sat", phi=0.2), (0.2,) * 3),
                     (SMC(switching="sign"), None), (AdaptiveSMC(phi=0.3), (0.3,) * 3)):
-        info = {"controller": type(c).__name__, "gains": c.describe()}
-        assert c.boundary_layer() == want == _boundary_layer(info)
+        info = simulate(c, duration=0.01, engine_name="reference").info
+        assert c.boundary_layer() == want
+        assert (_phi_rows(info) is None if want is None else
+                _phi_rows(info).tolist() == [list(want)])
         rows = boundary_layer_rows(c)
         assert (rows is None) == (want is None)
         if rows is not None:

@@ -8,7 +8,8 @@ from ltsmc.controllers import SMC, LTSMC, AdaptiveSMC, ComputedTorque, SuperTwis
 from ltsmc.disturbances import BandLimitedWhiteNoise, hold_ratio
 from ltsmc.models import Puma560, Puma560Constants
 from ltsmc.references import Quintic, Sine, Step
-from ltsmc.simulate import SimulationError, run_streams, simulate
+from ltsmc.run_inputs import run_streams
+from ltsmc.simulate import SimulationError, simulate
 from ltsmc.uncertainty import Tolerance
 from ltsmc._validation import ParameterError
 

@@ -13,7 +13,28 @@ from contextlib import contextmanager
 
 import numba
 
-__all__ = ["cache_base", "kernel_cache", "prune_kernel_caches", "CACHE_KEEP_DAYS"]
+__all__ = ["cache_base", "kernel_cache", "compile_lock", "source_digest",
+           "prune_kernel_caches", "CACHE_KEEP_DAYS"]
+
+
+def source_digest(*extra: bytes) -> str:
+    """16 hex digits of a hash of numba's version, ``extra`` (compile options) and the
+    source of every ltsmc module that holds compiled code (its text names
+    ``register_jitable`` or ``njit``): a kernel inlines helpers from many modules, and
+    numba's own cache checks only the kernel's file.  Found by scanning, so a new module
+    of kernel code cannot be left out of the key by a list that forgot it."""
+    import hashlib
+    from pathlib import Path
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha1(numba.__version__.encode())
+    for e in extra:
+        h.update(e)
+    for f in sorted(root.rglob("*.py")):
+        text = f.read_bytes()
+        if b"register_jitable" in text or b"njit" in text:
+            h.update(f.relative_to(root).as_posix().encode())
+            h.update(text)
+    return h.hexdigest()[:16]
 
 
 def cache_base() -> str:
@@ -45,6 +66,31 @@ def kernel_cache(folder: str):
         yield
     finally:
         numba.config.CACHE_DIR = old
+
+
+@contextmanager
+def compile_lock(folder: str):
+    """Hold an exclusive lock on ``folder``'s kernels (a file lock, across processes) while
+    a kernel of it compiles or loads: a second process that needs the same kernel at the
+    same time (the test suite's two workers, two studies) waits and then loads the first's
+    cached result instead of compiling it again.  Without ``fcntl`` (Windows) or where the
+    folder cannot be written, nothing is locked."""
+    try:
+        import fcntl
+    except ImportError:                     # pragma: no cover - not POSIX
+        yield
+        return
+    path = folder if os.path.isabs(folder) else os.path.join(cache_base(), folder)
+    try:
+        fd = os.open(os.path.join(path, ".compile.lock"), os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)                        # closing releases the lock
 
 
 CACHE_KEEP_DAYS = 30.0

@@ -37,7 +37,6 @@ import numpy as np
 
 from . import engine, engine_arm, providers
 from ._kernelcache import kernel_cache
-from ._validation import ParameterError
 from .controllers import interface as li
 from .controllers.smc import SMC, smc_law_n
 
@@ -128,7 +127,7 @@ with kernel_cache(_CACHE):
 
 def _limit_args(batch: int, duration: float):
     from .experiments.scenario import load_scenario, shipped_scenario_path
-    from .simulate import n_samples_for, run_streams
+    from .run_inputs import n_samples_for, run_streams
 
     sc = load_scenario(shipped_scenario_path(SCENARIO))
     ctrl, dist = sc.controller, sc.disturbance

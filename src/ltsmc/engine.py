@@ -20,7 +20,6 @@ which block, vector lane or thread computed it.
 from __future__ import annotations
 
 
-import numba
 import numpy as np
 from numba.extending import register_jitable
 

@@ -32,48 +32,22 @@ from numba.extending import register_jitable
 
 from . import engine
 from . import metrics_loop as ML
-from ._kernelcache import kernel_cache
+from ._kernelcache import compile_lock, kernel_cache, source_digest
 from .arms import _rbd as R
 from .providers import _rk4, _rk4_explicit, _rk4_rigid
-from .controllers.adaptive_smc import adaptive_smc_law_n
-from .controllers.computed_torque import computed_torque_law_n
-from .controllers.ltsmc import ltsmc_law_n
-from .controllers.smc import smc_law_n
 from .controllers import interface as li
+from .controllers import registry
 from .controllers._sliding import EXPLICIT
-from .controllers.super_twisting import super_twisting_law_n
 
 __all__ = ["run_reference", "run_fast", "kernel_for", "is_shipped", "LANES"]
 
-#: the shipped laws (they declare whether their options reach tanh; a user's law is probed)
-SHIPPED_LAWS_N = (computed_torque_law_n, smc_law_n, ltsmc_law_n, super_twisting_law_n,
-                  adaptive_smc_law_n)
-
-
 def is_shipped(controller) -> bool:
-    """Whether the controller's n-joint law is a shipped law's own (not overridden)."""
+    """Whether the controller's n-joint law is a shipped law's own (ltsmc's entry points,
+    :func:`ltsmc.controllers.registry.shipped`, not overridden): shipped laws declare
+    whether their options reach tanh, a user's law is probed."""
     law_n = getattr(type(controller), "law_n", None)
-    return any(law_n is f for f in SHIPPED_LAWS_N)
-
-
-def friction_flag(mdh: int, params: np.ndarray, n: int, fr: np.ndarray | None = None
-                  ) -> float:
-    """1.0 when a model's joint friction must be evaluated, 0.0 when it has none (left
-    out, exactly): an arm's is in its parameters; the explicit PUMA plant's is ``fr``
-    (``ltsmc.friction``, on when ``fr[0]`` is set; the controller's explicit model has
-    none)."""
-    if mdh == EXPLICIT:
-        return 1.0 if fr is not None and fr[0] != 0.0 else 0.0
-    return 1.0 if R.has_friction(params, n) else 0.0
-
-
-def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> li.Model:
-    """The nominal-model workspace the n-joint laws receive (``interface.Model``)."""
-    return li.Model(mdh, n, np.ascontiguousarray(np.broadcast_to(ph[:, None],
-                                                                 (ph.size, lanes))),
-                    np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
-                    np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)),
-                    friction_flag(mdh, ph, n))
+    return law_n is not None and any(law_n is getattr(cls, "law_n", None)
+                                     for cls in registry.shipped().values())
 
 
 def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt, substeps,
@@ -93,7 +67,7 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     M = np.zeros((n, n, n_runs))
     Z = np.zeros((n, n_runs))
 
-    pf = friction_flag(mdh, P, n, fr)
+    pf = li.friction_flag(mdh, P, n, fr)
 
     def advance(q, qd, u):
         _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (slice(None),), fr, pf)
@@ -262,16 +236,7 @@ def _digest() -> str:
     """Hash of the kernel's source files, read once per process, when this module is
     imported (the code the process runs): a file edited while a process runs must not
     put that process's kernels under the new code's key."""
-    root = Path(__file__).resolve().parent
-    h = hashlib.sha1(numba.__version__.encode())
-    h.update(" ".join(_LLVM_OPTIONS).encode())
-    for f in (root / "engine_arm.py", root / "engine.py", root / "metrics_loop.py",
-              root / "providers.py", root / "_trig.py",
-              root / "arms" / "_rbd.py",
-              root / "models" / "_puma560_formulas.py",
-              *sorted((root / "controllers").glob("*.py"))):
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return source_digest(" ".join(_LLVM_OPTIONS).encode())
 
 
 # LLVM settings while an arm kernel compiles: inline the formulas into the lane loops,
@@ -360,11 +325,16 @@ def _compile(kernel, folder, sig, options: tuple = _LLVM_OPTIONS) -> None:
     """Compile ``kernel`` for ``sig`` (or load it from the disk cache in ``folder``) under
     the LLVM ``options`` (default :data:`_LLVM_OPTIONS`), every option put back after."""
     import llvmlite.binding as llvm
+    if folder is not None and tuple(sig) in kernel.overloads:
+        return                                   # compiled in this process already
     for opt in options:
         llvm.set_option("ltsmc", opt)
     try:
-        with kernel_cache(folder) if folder is not None else nullcontext():
+        if folder is None:
             kernel.compile(sig)
+        else:
+            with kernel_cache(folder), compile_lock(folder):
+                kernel.compile(sig)
     finally:
         for opt in _LLVM_DEFAULTS:
             llvm.set_option("ltsmc", opt)
@@ -392,7 +362,8 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     shape = (int(n), int(mdh), int(nom_mdh), int(P.shape[1]), int(ph.size), int(G.shape[1]),
              int(st0.shape[1]), int(DG.shape[2]),
              # friction left out of the plant / the model where neither has any (exact)
-             friction_flag(mdh, P, n, rest[-1]), friction_flag(nom_mdh, ph, n), bool(tanh))
+             li.friction_flag(mdh, P, n, rest[-1]), li.friction_flag(nom_mdh, ph, n),
+             bool(tanh))
     kernel, folder = kernel_for(law_n, shape, layouts)
     # a read-only input (a broadcast view: q0 of a single run) is another numba type, and
     # so another compile of the same kernel: inputs are made writable copies

@@ -37,11 +37,13 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
-from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from .trajectory import Trajectory
 
 __all__ = ["StepMetrics", "compute_metrics", "metrics_from_samples", "METRIC_UNITS",
            "METRIC_DESCRIPTIONS", "rise_time", "overshoot_pct", "settling_time",
@@ -244,18 +246,6 @@ def _torque_limit(info: dict) -> tuple[float, ...] | None:
     return tuple(float(x) for x in lim)
 
 
-def _boundary_layer(info: dict) -> tuple[float, ...] | None:
-    """The boundary layer of a recorded trajectory's law, from its info (the controller's
-    class name and gains): the shipped class's ``boundary_layer_from``, else the default
-    rule (``Controller.boundary_layer_from``)."""
-    from . import controllers
-    from .controllers.base import Controller
-    cls = getattr(controllers, str(info.get("controller")), None)
-    if not (isinstance(cls, type) and issubclass(cls, Controller)):
-        cls = Controller
-    return cls.boundary_layer_from(info.get("gains", {}))
-
-
 def boundary_layer_rows(controller, G: Array | None = None) -> NDArray[np.float64] | None:
     """The boundary layer of the reaching time, one row per run ``(B, n)``, or one row
     for all ``(1, n)``; None for sign switching.  With ``G`` (each run's gains, the rows
@@ -272,12 +262,14 @@ def boundary_layer_rows(controller, G: Array | None = None) -> NDArray[np.float6
 
 def _phi_rows(info: dict) -> NDArray[np.float64] | None:
     """A trajectory's boundary layers per run (``info["boundary_layer"]``, set when the
-    runs have their own gains), else its controller's, as rows."""
+    runs have their own gains), else the one its simulator recorded for the law
+    (``info["reaching_layer"]``, the controller's ``boundary_layer()``), as rows; None
+    (the sign-change rule) when neither is recorded."""
     rows = info.get("boundary_layer")
-    if rows is not None:
-        return np.asarray(rows, dtype=np.float64)
-    phi = _boundary_layer(info)
-    return None if phi is None else np.asarray(phi, dtype=np.float64)[None, :]
+    if rows is None:
+        rows = info.get("reaching_layer")
+        rows = None if rows is None else [rows]
+    return None if rows is None else np.asarray(rows, dtype=np.float64)
 
 
 def compute_metrics(traj: Trajectory) -> StepMetrics:

@@ -54,8 +54,8 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     from . import metrics as M
     from . import metrics_loop as ML
     from .controllers import interface as li
-    from .simulate import (_actuator_info, _friction_vector, checked_actuator, probe_law,
-                           sampled_inputs)
+    from .run_inputs import (_actuator_info, _friction_vector, checked_actuator, probe_law,
+                             sampled_inputs)
 
     from .controllers._sliding import EXPLICIT
     explicit = not isinstance(plant, Arm)         # the paper's PUMA, its explicit model
@@ -91,10 +91,9 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     runs_arr, t_all, R, RD, RDD, ratio, streams, noise, meas = (
         si.runs, si.t_all, si.R, si.RD, si.RDD, si.ratio, si.streams, si.noise, si.meas)
     n_runs = runs_arr.size
-    n_t = t_all.size
     act_mode, act_lim, act_step, act_alpha = act.arrays(control_dt)
     if explicit:
-        from .simulate import puma_plant_params
+        from .run_inputs import puma_plant_params
         P = np.ascontiguousarray(puma_plant_params(controller, plant, uncertainty or
                                                    NoUncertainty(), streams, n_runs))
     elif uncertainty is None or isinstance(uncertainty, NoUncertainty):
@@ -131,13 +130,15 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                              "law (law_n); it runs on the PUMA 560 model only",
                              show_value=False)
     shipped = engine_arm.is_shipped(controller)
-    reaches_tanh = probe_law(controller, "law_n", opts, G, engine_arm.nominal(nom_mdh, n, ph,
-                                                                            1),
-                             n, control_dt, R, RD, RDD, st0, controller.diagnostics_size(),
+    reaches_tanh = probe_law(controller, "law_n", opts, G, li.nominal(nom_mdh, n, ph, 1), n,
+                             control_dt, R, RD, RDD, st0, controller.diagnostics_size(),
                              detect_tanh=not shipped)
     if threads is None:
         threads = min(os.cpu_count() or 1, n_runs)
+    layer = controller.boundary_layer()
     meta = {"controller": type(controller).__name__, "gains": controller.describe(),
+            # the boundary layer of the reaching-time metric (None: S's sign changes)
+            "reaching_layer": None if layer is None else [float(x) for x in layer],
             "engine": engine_name, "substeps": substeps, "record_every": record_every,
             "duration": duration, "arm": name}
     meta.update(_actuator_info(act_mode, float(control_dt), act_lim, act_step, act_alpha))
@@ -217,7 +218,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         args = common(lo, hi, 1, out, False)
         Gc = G if G.shape[0] == 1 else np.ascontiguousarray(G[lo:hi])
         engine_arm.run_reference(li.positional(type(controller).law_n, layouts), opts, Gc,
-                                 engine_arm.nominal(nom_mdh, n, ph, hi - lo), *args)
+                                 li.nominal(nom_mdh, n, ph, hi - lo), *args)
         tr = trajectory(1, lo, hi, out, args[0],
                         boundary_layer=M.boundary_layer_rows(controller, Gc))
         return tr, out

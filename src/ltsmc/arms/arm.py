@@ -11,11 +11,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validation import ParameterError
+from . import _kinematics as K
 from . import _rbd as R
-from .description import ArmDescription
+from ._fixed import inverse_transform, matmul, matvec, rotate_inertia
+from .description import ArmDescription, Link, combine_inertia
 
-__all__ = ["Arm", "ExplicitArm", "JOINT_RANGE_DEG", "DH_JOINT_RANGE_DEG", "AKB_FROM_DH_SIGN",
-           "akb_range_from_dh"]
+__all__ = ["Arm", "ExplicitArm", "lock_joints", "JOINT_RANGE_DEG", "DH_JOINT_RANGE_DEG",
+           "AKB_FROM_DH_SIGN", "akb_range_from_dh"]
 
 Array = NDArray[np.float64]
 
@@ -181,7 +183,7 @@ class Arm:
         """Base-frame pose of each link frame, ``(..., n, 4, 4)``."""
         b = _Batch(self.n, q=q)
         X = np.empty((12, self.n, b.size))
-        R.kinematics(self._pa(b.size), self.description.mdh, self.n, b.lanes["q"], X,
+        K.kinematics(self._pa(b.size), self.description.mdh, self.n, b.lanes["q"], X,
                      self._work(b.size), (slice(None),))
         T = np.zeros((b.size, self.n, 4, 4))
         T[..., :3, :3] = np.moveaxis(X[:9], (0, 1, 2), (2, 1, 0)).reshape(b.size, self.n, 3, 3)
@@ -256,3 +258,40 @@ class ExplicitArm:
 
     def energy(self, q: ArrayLike, qd: ArrayLike) -> Array:
         return self.model.energy(q, qd)
+
+
+def lock_joints(desc: ArmDescription, keep: int, angles: list[float] | None = None
+                ) -> ArmDescription:
+    """The arm with joints ``keep+1 .. n`` locked at ``angles`` (default 0): their links
+    are folded rigidly into link ``keep`` (mass, COM and inertia combined with the
+    parallel-axis theorem).  The explicit PUMA model is the 6-joint arm locked this way at
+    ``keep = 3``."""
+    n = desc.n
+    if not 1 <= keep <= n:
+        raise ParameterError("keep", f"must be in 1..{n}", keep)
+    if keep == n:
+        return desc
+    q = np.zeros(n)
+    if angles is not None:
+        q[keep:] = np.asarray(angles, dtype=np.float64)
+    poses = Arm(desc).link_poses(q)
+    base = poses[keep - 1]
+    inv = inverse_transform(base)
+    last = desc.links[keep - 1]
+    parts = [(last.mass, np.array(last.com), last.inertia_matrix())]
+    for j in range(keep, n):
+        ln = desc.links[j]
+        T = matmul(inv, poses[j])
+        Rj, pj = T[:3, :3], T[:3, 3]
+        parts.append((ln.mass, matvec(Rj, ln.com) + pj,
+                      rotate_inertia(Rj, ln.inertia_matrix())))
+    mass, com, inertia = combine_inertia(parts)
+    merged = Link(name=last.name, a=last.a, alpha=last.alpha, d=last.d, offset=last.offset,
+                  mass=mass, com=tuple(com), inertia=(inertia[0, 0], inertia[1, 1],
+                                                      inertia[2, 2], inertia[0, 1],
+                                                      inertia[1, 2], inertia[0, 2]),
+                  armature=last.armature, viscous=last.viscous, coulomb=last.coulomb,
+                  qlim=last.qlim, effort=last.effort, origin=last.origin, axis=last.axis)
+    return ArmDescription(name=f"{desc.name}-locked-{keep}", links=desc.links[:keep - 1]
+                          + (merged,), convention=desc.convention, gravity=desc.gravity,
+                          coulomb_velocity=desc.coulomb_velocity, source=desc.source)

@@ -8,25 +8,19 @@ disk cache is keyed by a hash of the kernel sources, as the engine's is.
 
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
 
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._kernelcache import kernel_cache
+from .._kernelcache import compile_lock, kernel_cache, source_digest
 from . import _rbd as R
 
 __all__ = ["inverse_dynamics", "forward_dynamics", "mass_matrix"]
 
 
 def _digest() -> str:
-    root = Path(__file__).resolve().parent
-    h = hashlib.sha1(numba.__version__.encode() + b"default-llvm-options")
-    for f in (root / "_rbd.py", root / "compiled.py", root.parent / "_trig.py"):
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return source_digest(b"default-llvm-options")
 
 
 def _fd_loop_py(pa, mdh, n, q, qd, tau, qdd):
@@ -52,7 +46,8 @@ def _mm_loop_py(pa, mdh, n, q, M):
         R.crba(pa[:, c:c + 1], n, M[:, :, c:c + 1], W, (0,))
 
 
-with kernel_cache(f"arms-{_digest()}"):
+_CACHE = f"arms-{_digest()}"
+with kernel_cache(_CACHE):
     _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
     _fd_loop, _id_loop, _mm_loop = _jit(_fd_loop_py), _jit(_id_loop_py), _jit(_mm_loop_py)
 
@@ -70,7 +65,10 @@ def _run(dispatcher, args):
     # budget these loops gave wrong results for batches > 1 once the URDF
     # branch was added to link_transform (measured; the plain compile is correct and the
     # tests check it bit for bit against numpy)
-    dispatcher.compile(tuple(numba.typeof(a) for a in args))
+    sig = tuple(numba.typeof(a) for a in args)
+    if sig not in dispatcher.overloads:
+        with compile_lock(_CACHE):       # one process compiles, the others load its result
+            dispatcher.compile(sig)
     dispatcher(*args)
 
 

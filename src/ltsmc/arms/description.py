@@ -42,9 +42,9 @@ from numpy.typing import NDArray
 
 from .._validation import ParameterError, read_toml
 from . import _rbd as R
-from ._fixed import dot, inverse_transform, matmul, matvec, rotate_inertia
+from ._fixed import dot
 
-__all__ = ["Link", "ArmDescription", "read_arm_file", "lock_joints", "MAX_JOINTS"]
+__all__ = ["Link", "ArmDescription", "read_arm_file", "MAX_JOINTS"]
 
 MAX_JOINTS = 7
 CONVENTIONS = ("standard", "modified", "urdf")
@@ -270,41 +270,3 @@ def read_arm_file(path: str | Path) -> ArmDescription:
         coulomb_velocity=data.get("coulomb_velocity", 0.01),
         source=str(data.get("source", "")),
         defaults=data.get("defaults", {}))
-
-
-def lock_joints(desc: ArmDescription, keep: int, angles: list[float] | None = None
-                ) -> ArmDescription:
-    """The arm with joints ``keep+1 .. n`` locked at ``angles`` (default 0): their links
-    are folded rigidly into link ``keep`` (mass, COM and inertia combined with the
-    parallel-axis theorem).  The explicit PUMA model is the 6-joint arm locked this way at
-    ``keep = 3``."""
-    from .arm import Arm
-    n = desc.n
-    if not 1 <= keep <= n:
-        raise ParameterError("keep", f"must be in 1..{n}", keep)
-    if keep == n:
-        return desc
-    q = np.zeros(n)
-    if angles is not None:
-        q[keep:] = np.asarray(angles, dtype=np.float64)
-    poses = Arm(desc).link_poses(q)
-    base = poses[keep - 1]
-    inv = inverse_transform(base)
-    last = desc.links[keep - 1]
-    parts = [(last.mass, np.array(last.com), last.inertia_matrix())]
-    for j in range(keep, n):
-        ln = desc.links[j]
-        T = matmul(inv, poses[j])
-        Rj, pj = T[:3, :3], T[:3, 3]
-        parts.append((ln.mass, matvec(Rj, ln.com) + pj,
-                      rotate_inertia(Rj, ln.inertia_matrix())))
-    mass, com, inertia = combine_inertia(parts)
-    merged = Link(name=last.name, a=last.a, alpha=last.alpha, d=last.d, offset=last.offset,
-                  mass=mass, com=tuple(com), inertia=(inertia[0, 0], inertia[1, 1],
-                                                      inertia[2, 2], inertia[0, 1],
-                                                      inertia[1, 2], inertia[0, 2]),
-                  armature=last.armature, viscous=last.viscous, coulomb=last.coulomb,
-                  qlim=last.qlim, effort=last.effort, origin=last.origin, axis=last.axis)
-    return ArmDescription(name=f"{desc.name}-locked-{keep}", links=desc.links[:keep - 1]
-                          + (merged,), convention=desc.convention, gravity=desc.gravity,
-                          coulomb_velocity=desc.coulomb_velocity, source=desc.source)

@@ -5,10 +5,12 @@ memory is an explicit state passed in and returned.
 the named context, gains, model workspace and diagnostics, switching functions by name and
 the tails through the nominal model; see ``docs/controllers.md`` and ``examples/own_law/``.
 ``sliding`` keeps the older per-lane pieces (laws written in that form still run).
+``registry`` finds laws by name: ltsmc's own are its ``ltsmc.controllers`` entry points
+(``pyproject.toml``), so a new shipped law is one file here and one entry-point line.
 """
 
 from . import _sliding as sliding
-from . import interface
+from . import interface, registry
 from .adaptive_smc import AdaptiveSMC
 from .base import Controller, ControlOutput
 from .computed_torque import ComputedTorque
@@ -17,4 +19,4 @@ from .smc import SMC
 from .super_twisting import SuperTwisting
 
 __all__ = ["Controller", "ControlOutput", "SMC", "LTSMC", "ComputedTorque", "SuperTwisting",
-           "AdaptiveSMC", "sliding", "interface"]
+           "AdaptiveSMC", "sliding", "interface", "registry"]

@@ -11,7 +11,6 @@ others with ``True``.  numpy always passes ``True``.
 
 from __future__ import annotations
 
-import numpy as np
 from numba.extending import register_jitable
 
 from .._validation import choice, nonneg, per_joint, positive

@@ -61,6 +61,16 @@ class Controller:
     #: and (later) the tuner's bounds derive from it
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = ()
 
+    #: fields a scenario file sets from the rest of the scenario (:meth:`scenario_fields`),
+    #: not keys of its ``[controller]`` table
+    from_scenario: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def scenario_fields(cls, reference) -> dict:
+        """The fields named in :attr:`from_scenario`, derived from a scenario's reference
+        (none by default; LTSMC's ``step_size`` is the commanded motion per joint)."""
+        return {}
+
     def gains_layout(self) -> dict[str, tuple[int, int]]:
         """``name -> (offset, width)`` in :meth:`gains_vector` for this controller's arm."""
         out, k = {}, 0
@@ -192,8 +202,7 @@ class Controller:
         sn = st.copy()
         tau = np.empty((batch, n))
         dg = np.empty((batch, self.diagnostics_size()))
-        from ..engine_arm import nominal
-        from .interface import EXPLICIT, law_layouts, positional
+        from .interface import EXPLICIT, law_layouts, nominal, positional
         law = positional(type(self).law_n, law_layouts(self))
         desc = getattr(self.model, "description", None)        # None: the explicit PUMA
         nm = nominal(EXPLICIT if desc is None else desc.mdh, n,

@@ -39,7 +39,7 @@ from ..models import _puma560_formulas as F
 
 __all__ = ["Context", "Model", "SIGN", "SAT", "TANH", "EXPLICIT", "switch",
            "integrate_error", "model_torque", "mass_matrix", "lyapunov", "sliding_output",
-           "named_rows", "is_lanes_law"]
+           "named_rows", "is_lanes_law", "nominal", "friction_flag"]
 
 JIT = dict(error_model="numpy")
 
@@ -271,3 +271,23 @@ def positional(law, layouts: tuple[tuple, tuple]):
     run.__name__ = getattr(fn, "__name__", "law")
     run.__qualname__ = getattr(fn, "__qualname__", run.__name__)
     return run
+
+
+def friction_flag(mdh: int, params: np.ndarray, n: int, fr: np.ndarray | None = None
+                  ) -> float:
+    """1.0 when a model's joint friction must be evaluated, 0.0 when it has none (left
+    out, exactly): an arm's is in its parameters; the explicit PUMA plant's is ``fr``
+    (``ltsmc.friction``, on when ``fr[0]`` is set; the controller's explicit model has
+    none)."""
+    if mdh == EXPLICIT:
+        return 1.0 if fr is not None and fr[0] != 0.0 else 0.0
+    return 1.0 if R.has_friction(params, n) else 0.0
+
+
+def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> Model:
+    """The nominal-model workspace the n-joint laws receive (``interface.Model``)."""
+    return Model(mdh, n, np.ascontiguousarray(np.broadcast_to(ph[:, None],
+                                                                 (ph.size, lanes))),
+                    np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
+                    np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)),
+                    friction_flag(mdh, ph, n))

@@ -137,6 +137,13 @@ class LTSMC(Controller):
         ("S", "n"), ("V", 1), ("eta", "n"), ("alpha", "n"), ("lambda_tune", "n"))
 
     joint_specific_defaults: ClassVar[tuple[str, ...]] = ("lam",)
+    from_scenario: ClassVar[tuple[str, ...]] = ("step_size",)
+
+    @classmethod
+    def scenario_fields(cls, reference) -> dict:
+        """``step_size``: the reference's commanded motion per joint (``|dr|`` of the
+        ``"normalized"`` tuning law), at least 1e-12."""
+        return {"step_size": [max(a, 1e-12) for a in reference.amplitude.tolist()]}
 
     def __post_init__(self) -> None:
         self._resolve_joint_defaults("ltsmc")

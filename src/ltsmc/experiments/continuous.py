@@ -18,7 +18,7 @@ import numpy as np
 
 from .._validation import ParameterError
 from ..models import Puma560
-from ..simulate import run_streams
+from ..run_inputs import run_streams
 from .scenario import Scenario
 
 __all__ = ["continuous_run"]
@@ -44,7 +44,7 @@ def continuous_run(sc: Scenario, t_end: float | None = None, rtol: float = 1e-3,
                              "continuous error integral", kind)
     plant = Puma560(sc.plant)
     from ..controllers.interface import EXPLICIT, law_layouts, positional
-    from ..engine_arm import nominal
+    from ..controllers.interface import nominal
     law = positional(type(ctrl).law_n, law_layouts(ctrl))
     o, g, nm = ctrl.options(), ctrl.gains_vector()[:, None], nominal(
         EXPLICIT, 3, np.asarray(ctrl.model.params, dtype=np.float64), 1)

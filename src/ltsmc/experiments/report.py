@@ -12,17 +12,13 @@ from ..actuators import PUMA560_PEAK_TORQUE
 from ..metrics import StepMetrics
 from ..trajectory import Trajectory
 from .claims import CLAIMS, ClaimRow
-from .document import Document, fmt, fmt_joints
+from .document import Document, fmt, fmt_joints as _j
 from .scenario import Scenario
 
 if TYPE_CHECKING:
     from .report_tuned import TunedRuns
 
 __all__ = ["build_report", "fmt"]
-
-
-def _j(values) -> str:
-    return fmt_joints(values)
 
 
 def _settings(doc: Document, scenarios: dict[str, Scenario], quick: bool) -> None:
@@ -123,6 +119,7 @@ def _explanations(doc: Document, sc: dict[str, Scenario], tr: dict[str, Trajecto
     smcn, ltn = m["paper-smc-noise"], m["paper-ltsmc-noise"]
     K = sc["paper-smc"].controller.K
     from .physics import coupled_layer_offsets, sign_offset_bound
+    from .report_readings import readings_items
     from .report_rise import rise_items
     from ..models import Puma560
     plant = Puma560(sc["paper-smc"].plant)
@@ -233,7 +230,7 @@ def _explanations(doc: Document, sc: dict[str, Scenario], tr: dict[str, Trajecto
         "bit for bit); final errors K_α = 10: "
         f"{_j(m['ltsmc-kalpha-10.0'].final_error[0])} rad.")
     if "smc-pid-surface" in m and "ltsmc-alpha-unbounded" in m:
-        items.extend(_readings(sc, tr, m))
+        items.extend(readings_items(sc, tr, m))
     r_s = smcn.rms_full[0] / smc.rms_full[0]
     r_l = ltn.rms_full[0] / lt.rms_full[0]
     items.append(
@@ -255,92 +252,8 @@ def _explanations(doc: Document, sc: dict[str, Scenario], tr: dict[str, Trajecto
                 for (field, j), names in sorted(missing.items())])
 
 
-def _peak(t: Trajectory) -> np.ndarray:
-    return np.abs(t.tau[0]).max(axis=0)
-
-
-def _readings(sc: dict[str, Scenario], tr: dict[str, Trajectory],
-              m: dict[str, StepMetrics]) -> list[str]:
-    """The other readings of eq. 41 and of the surface, and the run most likely behind the
-    paper's figures (issue: the reproduction reviewed, item 6)."""
-    pid, unb = m["smc-pid-surface"], m["ltsmc-alpha-unbounded"]
-    a_unb = tr["ltsmc-alpha-unbounded"].diagnostics["alpha"][0]
-    out = [
-        "**Other readings of the laws.** The PID surface S = λe + ė + (λ/2)² I (after "
-        "eq. 27) makes the surface dynamics critically damped in e: on the surface "
-        "e = e₀(1 − λt/2) e^(−λt/2), whose undershoot is e^(−2) = "
-        f"{100 * math.exp(-2):.1f} % of the step, built in whatever the gains; simulated "
-        f"overshoot {_j(pid.overshoot_pct[0])} %, rise {_j(pid.rise_time[0])} s "
-        "(`smc-pid-surface`). Eq. 41 read literally, α = K_α e + ė + K_α²/2 I with no "
-        f"bound (`ltsmc-alpha-unbounded`, K_α = 0.5): α ranges over "
-        f"[{_j(a_unb.min(axis=0))}] .. [{_j(a_unb.max(axis=0))}], rise "
-        f"{_j(unb.rise_time[0])} s, overshoot {_j(unb.overshoot_pct[0])} %; neither gives "
-        "the paper's 0.4–0.5 s rise times."]
-    if "ltsmc-alpha-unbounded-k10" in m:
-        k10, tk = m["ltsmc-alpha-unbounded-k10"], tr["ltsmc-alpha-unbounded-k10"]
-        dur = sc["ltsmc-alpha-unbounded-k10"].simulation.duration
-        out.append(
-            "**The literal law with K_α = 10** (`ltsmc-alpha-unbounded-k10`, the review's "
-            "literal reading): nothing moves for about a second while the integral term grows "
-            f"α to [{_j(tk.diagnostics['alpha'][0].max(axis=0))}], then the arm is thrown at "
-            f"its targets: rise {_j(k10.rise_time[0])} s, overshoot "
-            f"{_j(k10.overshoot_pct[0])} %, peak torque {_j(_peak(tk))} N m. The review "
-            "measured rise 0.20 / 0.32 / 0.17 s and overshoot 32 / 19 / 37 % with ~1e6 N m: "
-            "joints 2 and 3 agree, joint 1 does not rise in our run (in 10 s it diverges, "
-            f"which is why this run lasts {dur:g} s). Rise times this short come from "
-            "torques thousands of times the PUMA's drives, not from the tuning.")
-    if "ltsmc-alpha-boundary-layer" in m:
-        bl, blt = m["ltsmc-alpha-boundary-layer"], tr["ltsmc-alpha-boundary-layer"]
-        post = blt.diagnostics["alpha"][0, blt.t >= 1.0]
-        out.append(
-            "**α modulating the boundary layer** (`ltsmc-alpha-boundary-layer`: the surface "
-            "keeps the paper's λ and α scales φ, sat(S / (α φ))): α ∈ "
-            f"[{_j(post.min(axis=0))}] .. [{_j(post.max(axis=0))}] after the step, rise "
-            f"{_j(bl.rise_time[0])} s, rms_ss {_j(bl.rms_ss[0])} rad: the reaching phase is "
-            "the same as SMC's (the layer only matters once |S| < φ), so this reading cannot "
-            "change the rise either.")
-    names = ("smc-paper-likely", "ltsmc-paper-likely", "ltsmc-paper-likely-alpha")
-    if all(n in m for n in names):
-        rise = next(c for c in CLAIMS if c.case == "no disturbance" and c.metric == "rise_time")
-        lam_s, lam_l = math.log(9) / rise.smc, math.log(9) / rise.ltsmc
-        ctrl = sc["smc-paper-likely"].controller
-        held = sc["ltsmc-paper-likely-alpha"].controller.alpha_bounds[0]
-        ps, pl, pa = (m[n] for n in names)
-        a_l = tr["ltsmc-paper-likely"].diagnostics["alpha"][0]
-        t_l = tr["ltsmc-paper-likely"].t
-        window = float(np.nanmax(pl.rise_time[0]))
-        during = a_l[(t_l >= 1.0) & (t_l <= 1.0 + window)]
-        at_hi = 100 * np.mean(during >= sc["ltsmc-paper-likely"].controller.alpha_bounds[1],
-                              axis=0)
-        over = _peak(tr["smc-paper-likely"]) / np.array(PUMA560_PEAK_TORQUE)
-        out.append(
-            "**The run most likely behind the paper's figures.** On the surface e = e₀ "
-            "e^(−λt), whose 10–90 % rise is ln 9 / λ: the paper's rise times "
-            f"{rise.smc:g} s (SMC) and {rise.ltsmc:g} s (LTSMC) mean λ_eff = "
-            f"{lam_s:.2f} → {lam_l:.2f} 1/s, i.e. α = {lam_l / lam_s:.3f} held during the "
-            "rise, with reaching fast enough not to count. That needs acceleration-unit "
-            "gains and a boundary layer (the printed torque-unit gains take seconds to "
-            f"reach). `smc-paper-likely` (λ = {_j(ctrl.lam)} 1/s, K = {_j(ctrl.K)} rad/s², "
-            f"sat, φ = {_j(ctrl.phi)}): rise {_j(ps.rise_time[0])} s, overshoot "
-            f"{_j(ps.overshoot_pct[0])} %, peak torque "
-            f"{_j(_peak(tr['smc-paper-likely']))} N m. The same gains under LTSMC with the "
-            f"default α law (`ltsmc-paper-likely`): rise {_j(pl.rise_time[0])} s, because "
-            f"|a| > 1 while e is large: α sits at its upper bound 1 in {_j(at_hi)} % of the "
-            f"samples of the first {window:.2f} s after the step (it dips only where a "
-            "changes sign as ė builds up), so LTSMC is SMC there; none of the "
-            f"readings above holds α near {lam_l / lam_s:.2f} during the rise. With α held "
-            f"at {held:g} (`ltsmc-paper-likely-alpha`, a hypothesis, not a law of the "
-            f"paper): rise {_j(pa.rise_time[0])} s, rms_ss {_j(pa.rms_ss[0])} rad against "
-            f"SMC's {_j(ps.rms_ss[0])} rad. So the paper's figures fit an SMC with "
-            f"λ ≈ {lam_s:.1f} 1/s and fast reaching (its peak torques are {_j(over)} × the "
-            "drive limits), "
-            "and an LTSMC whose α stayed near "
-            f"{lam_l / lam_s:.2f}; eq. 41 as printed produces neither.")
-    return out
-
-
 def _sensitivity(doc: Document, sc: dict[str, Scenario], m: dict[str, StepMetrics]) -> None:
-    from .reproduce import RUNS
+    from .paper_runs import RUNS
     doc.h2("Sensitivity runs")
     rows = []
     for r in RUNS:
@@ -374,7 +287,7 @@ def build_report(scenarios: dict[str, Scenario], trajs: dict[str, Trajectory],
           f"number beside the measured one. In short: {held} of {len(claims)} joint-level "
           "comparisons hold. The paper's rise times and 1e-12-level errors cannot come from its "
           f"printed gains (and a joint moving alone at the PUMA's torque limits rises at best "
-          f"in {fmt_joints(optimal)} s, so "
+          f"in {_j(optimal)} s, so "
           + (" and ".join(f"joint {j + 1}" for j in range(3) if optimal[j] > rise)
              + f" cannot make the paper's {rise:g} s even alone" if max(optimal) > rise else
              f"each joint alone could make the paper's {rise:g} s")

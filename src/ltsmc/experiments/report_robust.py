@@ -22,7 +22,7 @@ def robustness_section(doc: Document, robust: dict[tuple[str, str], StepMetrics]
                        sc: dict[str, Scenario]) -> None:
     """Section: the paper's noisy pair over seeded runs, plant ≠ model, sensor noise."""
     from ..studies.analysis import describe, paired
-    from .reproduce import ROBUST_CONDITIONS
+    from .paper_runs import ROBUST_CONDITIONS
     conds = [c for c, _ in ROBUST_CONDITIONS]
     n = robust[(conds[0], "SMC")].rms_ss.shape[0]
     c_s, c_l = sc["paper-smc-noise"].controller, sc["paper-ltsmc-noise"].controller
@@ -114,7 +114,7 @@ def continuous_section(doc: Document, cont: dict[str, dict], tr: dict[str, Traje
                        ) -> None:
     """Section: the paper's runs in continuous time with RK45 (ode45's method)."""
     from ..metrics import total_variation_rate
-    from .reproduce import CONTINUOUS_MAX_EVALS
+    from .paper_runs import CONTINUOUS_MAX_EVALS
     doc.h2("Continuous time, variable step: can the solver hide the chattering?")
     doc.p("A Simulink model of the paper would by default integrate with ode45 (Dormand–Prince "
           "RK45, relative tolerance 1e-3), evaluating the controller at every solver stage "

@@ -6,7 +6,6 @@ import sys
 import time
 
 import numpy as np
-from dataclasses import dataclass
 from pathlib import Path
 
 from .. import plotting
@@ -14,6 +13,8 @@ from ..metrics import METRIC_UNITS, StepMetrics, compute_metrics
 from ..trajectory import Trajectory, atomic_write_text
 from .claims import evaluate_claims
 from .outputs import csv_text, dumps_json
+from .paper_runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LONG_DURATION, LONG_RUN,
+                         QUICK_DURATION, ROBUST_CONDITIONS, ROBUST_SEEDS, RUNS, Run)
 from .report import build_report
 from .report_tuned import run_tuned
 from .scenario import Scenario, load_scenario, shipped_scenario_path
@@ -21,49 +22,6 @@ from .scenario import Scenario, load_scenario, shipped_scenario_path
 __all__ = ["reproduce", "RUNS", "Run"]
 
 
-@dataclass(frozen=True)
-class Run:
-    scenario: str   # shipped scenario name
-    label: str      # legend / table label
-    group: str      # "paper" or the sensitivity group
-
-
-RUNS: tuple[Run, ...] = (
-    Run("paper-smc", "SMC", "paper"),
-    Run("paper-ltsmc", "LTSMC", "paper"),
-    Run("paper-smc-noise", "SMC", "paper-noise"),
-    Run("paper-ltsmc-noise", "LTSMC", "paper-noise"),
-    Run("ltsmc-kalpha-0.25", "K_alpha = 0.25", "K_alpha"),
-    Run("paper-ltsmc", "K_alpha = 0.5", "K_alpha"),
-    Run("ltsmc-kalpha-1.0", "K_alpha = 1", "K_alpha"),
-    Run("ltsmc-kalpha-10.0", "K_alpha = 10", "K_alpha"),
-    Run("paper-ltsmc", "abs-clip", "alpha_law"),
-    Run("ltsmc-alpha-clip", "clip", "alpha_law"),
-    Run("ltsmc-alpha-normalized", "normalized", "alpha_law"),
-    Run("ltsmc-alpha-tanh", "tanh", "alpha_law"),
-    Run("paper-smc", "SMC (torque units)", "SMC variants"),
-    Run("smc-acceleration-units", "SMC (acceleration units)", "SMC variants"),
-    Run("smc-fast-reaching", "SMC fast reaching (K_D = 50 1/s)", "SMC variants"),
-    Run("smc-noise-dt-0.01", "SMC, noise held 0.01 s", "noise sample time"),
-    Run("ltsmc-noise-dt-0.01", "LTSMC, noise held 0.01 s", "noise sample time"),
-    Run("smc-dt-0.1ms", "SMC, control_dt 0.1 ms", "control_dt"),
-    Run("ltsmc-dt-0.1ms", "LTSMC, control_dt 0.1 ms", "control_dt"),
-    Run("smc-sign", "SMC sign", "switching"),
-    Run("ltsmc-sat", "LTSMC sat", "switching"),
-    Run("smc-sign-noise", "SMC sign, 40 % disturbance", "switching"),
-    Run("ltsmc-sat-noise", "LTSMC sat, 40 % disturbance", "switching"),
-    Run("smc-pid-surface", "SMC, PID surface", "readings"),
-    Run("ltsmc-alpha-unbounded", "LTSMC, alpha unbounded (eq. 41 literal)", "readings"),
-    Run("ltsmc-alpha-unbounded-k10", "LTSMC, alpha unbounded, K_alpha = 10", "readings"),
-    Run("ltsmc-alpha-boundary-layer", "LTSMC, alpha on the boundary layer", "readings"),
-    Run("smc-paper-likely", "SMC, lam = ln 9 / 0.40 s, accel. units", "readings"),
-    Run("ltsmc-paper-likely", "LTSMC, same gains", "readings"),
-    Run("ltsmc-paper-likely-alpha", "LTSMC, same gains, alpha held 0.83", "readings"),
-    Run("smc-step-in-range", "SMC, step 0.5 rad", "in joint range"),
-    Run("ltsmc-step-in-range", "LTSMC, step 0.5 rad", "in joint range"),
-)
-
-QUICK_DURATION = 3.0
 CSV_FIELDS = ("scenario", "controller", "joint", "rise_time", "overshoot_pct", "settling_time",
               "steady_state_error", "final_error", "rms_full", "rms_ss", "tv_per_s", "hf_power",
               "switch_rate", "reaching_time", "reaching_bound", "effort_rms")
@@ -103,17 +61,6 @@ def _records(scenarios, metrics) -> list[dict]:
     return rows
 
 
-ROBUST_SEEDS = 50
-ROBUST_CONDITIONS: tuple[tuple[str, dict], ...] = (
-    ("nominal plant", {}),
-    ("plant within the ± band", {"uncertainty.type": "tolerance", "uncertainty.factor": 1.0}),
-    ("2 kg payload at the wrist", {"uncertainty.payload": 2.0}),
-    ("measurement noise (1e-4 rad, 1e-3 rad/s)", {"measurement.type": "white",
-                                                  "measurement.q_std": 1e-4,
-                                                  "measurement.qd_std": 1e-3}),
-)
-
-
 def run_robustness(quick: bool) -> dict[tuple[str, str], StepMetrics]:
     """The paper's two noisy scenarios over ``ROBUST_SEEDS`` seeds under each condition of
     ``ROBUST_CONDITIONS`` (plant different from the nominal model, a payload, measurement
@@ -130,10 +77,6 @@ def run_robustness(quick: bool) -> dict[tuple[str, str], StepMetrics]:
     return out
 
 
-CONTINUOUS_RUNS = ("paper-smc-noise", "paper-ltsmc-noise", "paper-ltsmc")
-CONTINUOUS_MAX_EVALS = 2000
-
-
 def run_continuous(quick: bool) -> dict[str, dict]:
     """The paper's scenarios in continuous time with RK45 (ode45's method; see
     ``experiments/continuous.py``), each stopped after ``CONTINUOUS_MAX_EVALS``
@@ -145,10 +88,6 @@ def run_continuous(quick: bool) -> dict[str, dict]:
         out[name] = continuous_run(sc, t_end=QUICK_DURATION if quick else None,
                                    max_evals=1000 if quick else CONTINUOUS_MAX_EVALS)
     return out
-
-
-LONG_RUN = "paper-smc-long"     # the paper's SMC run long enough to see joint 2 reach
-LONG_DURATION = 30.0
 
 
 def run_long(quick: bool) -> tuple[Scenario, Trajectory]:

@@ -10,37 +10,34 @@ key, e.g. ``controller.phi: must be > 0 (got -0.1)``.
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import tomli_w
 
-from .._validation import (ParameterError, choice, finite, positive, positive_int,
-                           read_toml)
-from ..controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, Controller, SuperTwisting
-from ..disturbances import (BandLimitedWhiteNoise, Disturbance, MeasurementNoise, NoDisturbance,
-                            hold_ratio)
-from ..actuators import PUMA560_PEAK_TORQUE, Actuator
+from .._validation import ParameterError, choice, positive, positive_int, read_toml
+from ..actuators import Actuator
+from ..controllers import Controller, registry
+from ..disturbances import Disturbance, MeasurementNoise
 from ..friction import JointFriction
-from ..models import Puma560, Puma560Constants
-from ..references import Quintic, Reference, Sine, Step
 from ..metrics import StepMetrics
-from ..simulate import n_samples_for, simulate, simulate_metrics
+from ..models import Puma560
+from ..references import Reference
+from ..run_inputs import n_samples_for
+from ..simulate import simulate, simulate_metrics
 from ..trajectory import Trajectory
-from ..uncertainty import NoUncertainty, Scale, Tolerance, Uncertainty, WithPayload
+from ..uncertainty import Uncertainty
+from .scenario_tables import (_actuator, _arm, _build, _check_keys, _constants,
+                              _dataclass_table, _disturbance, _friction, _measurement,
+                              _reference, _table, _uncertainty)
 
 __all__ = ["Scenario", "Simulation", "load_scenario", "parse_scenario", "shipped_scenarios",
            "shipped_scenario_path", "resolve_scenario_arg"]
 
-CONTROLLERS: dict[str, type[Controller]] = {
-    "smc": SMC, "ltsmc": LTSMC, "computed-torque": ComputedTorque,
-    "super-twisting": SuperTwisting, "adaptive-smc": AdaptiveSMC,
-}
-# dataclass fields that are not scenario keys (set from elsewhere)
-_HIDDEN_FIELDS = {"model", "step_size"}
+#: the shipped laws by their ``controller.type`` (ltsmc's ``ltsmc.controllers`` entry points)
+CONTROLLERS: dict[str, type[Controller]] = registry.shipped()
 
 
 @dataclass(frozen=True)
@@ -129,70 +126,6 @@ class Scenario:
         return parse_scenario(table, self.base_dir)
 
 
-# ----------------------------------------------------------------------------- helpers
-def _table(d: dict, key: str, where: str) -> dict:
-    v = d.get(key, {})
-    if not isinstance(v, dict):
-        raise ParameterError(f"{where}{key}", "must be a table", v)
-    return v
-
-
-def _check_keys(section: str, table: dict, allowed: set[str]) -> None:
-    for k in table:
-        if k not in allowed:
-            opts = ", ".join(sorted(allowed))
-            raise ParameterError(f"{section}.{k}", f"unknown key (allowed: {opts})", table[k],
-                                 show_value=False)
-
-
-def _build(section: str, cls: Callable, kwargs: dict) -> Any:
-    try:
-        return cls(**kwargs)
-    except ParameterError as err:
-        raise err.prefixed(section) from None
-
-
-def _plain(v: Any) -> Any:
-    return list(v) if isinstance(v, tuple) else v
-
-
-def _dataclass_table(obj: Any, skip: set[str] = frozenset()) -> dict[str, Any]:
-    out = {}
-    for f in fields(obj):
-        if f.name in skip:
-            continue
-        v = getattr(obj, f.name)
-        if v is not None:
-            out[f.name] = _plain(v)
-    return out
-
-
-def _constants(section: str, table: dict) -> tuple[Puma560Constants, dict]:
-    _check_keys(section, table, {"model", "constants", "overrides"} if section == "robot"
-                else {"constants", "overrides"})
-    if section == "robot":
-        choice("robot.model", table.get("model", "puma560"), ("puma560",))
-    name = table.get("constants", "published")
-    try:
-        base = Puma560Constants.named(name)
-    except ParameterError as err:
-        raise err.prefixed(section) from None
-    overrides = table.get("overrides", {})
-    if not isinstance(overrides, dict):
-        raise ParameterError(f"{section}.overrides", "must be a table of constants", overrides)
-    clean = {k: finite(f"{section}.overrides.{k}", v) for k, v in overrides.items()}
-    try:
-        consts = base.with_overrides(**clean)
-    except ParameterError as err:
-        raise err.prefixed(section) from None
-    resolved = {"constants": name}
-    if section == "robot":
-        resolved = {"model": "puma560", **resolved}
-    if clean:
-        resolved["overrides"] = clean
-    return consts, resolved
-
-
 # ----------------------------------------------------------------------------- sections
 def _simulation(t: dict) -> Simulation:
     _check_keys("simulation", t, {f.name for f in fields(Simulation)})
@@ -212,106 +145,12 @@ def _simulation(t: dict) -> Simulation:
     return Simulation(duration, dt, substeps, batch, seed, record)
 
 
-_REFERENCES: dict[str, tuple[type, dict[str, str]]] = {
-    "step": (Step, {"initial": "initial", "final": "final", "time": "time"}),
-    "quintic": (Quintic, {"initial": "initial", "final": "final", "time": "time",
-                          "duration": "duration"}),
-    "sine": (Sine, {"offset": "offset", "amplitude": "amplitude_", "frequency": "frequency",
-                    "phase": "phase"}),
-}
-
-
-def _friction(t: Any) -> tuple[JointFriction | None, dict]:
-    """``[robot.friction]``: ``preset = "corke"`` (the PUMA's values of Corke's data set,
-    joint side) or ``viscous`` / ``coulomb`` per joint, and ``velocity`` (v_c, rad/s)."""
-    if t is None:
-        return None, {}
-    if not isinstance(t, dict):
-        raise ParameterError("robot.friction", "must be a table", t)
-    _check_keys("robot.friction", t, {"preset", "viscous", "coulomb", "velocity"})
-    v = t.get("velocity", 0.01)
-    if "preset" in t:
-        if "viscous" in t or "coulomb" in t:
-            raise ParameterError("robot.friction.preset", "give a preset or viscous/coulomb, "
-                                 "not both", t["preset"])
-        fr = JointFriction.preset(t["preset"], v)
-    else:
-        fr = JointFriction(t.get("viscous", 0.0), t.get("coulomb", 0.0), v)
-    return fr, dict(t)
-
-
-def _actuator(t: dict, plant: Any) -> tuple[Actuator | None, dict]:
-    """``[actuator]``: ``torque_limit`` (N m: a number, a list of n, ``"arm"`` for the
-    plant's own peak torques, i.e. its arm file's ``effort`` per link or the PUMA's, or
-    ``"puma560"``), ``rate_limit`` (N m/s), ``lag`` (s); absent keys are ideal."""
-    if not t:
-        return None, {}
-    _check_keys("actuator", t, {"torque_limit", "rate_limit", "lag"})
-    n_joints = getattr(plant, "n", 3)
-    kw = {k: t[k] for k in ("torque_limit", "rate_limit", "lag") if k in t}
-    if kw.get("torque_limit") == "arm":
-        desc = getattr(plant, "description", None)
-        if desc is None:                              # the paper's explicit PUMA model
-            kw["torque_limit"] = PUMA560_PEAK_TORQUE
-        else:
-            missing = [ln.name for ln in desc.links if not math.isfinite(ln.effort)]
-            if missing:
-                raise ParameterError("actuator.torque_limit", f'"arm": the arm file of '
-                                     f"{desc.name!r} gives no effort for joint "
-                                     f"{missing[0]!r}", "arm")
-            kw["torque_limit"] = desc.effort
-    try:
-        act = Actuator(joints=n_joints, **kw)
-    except ParameterError as err:
-        raise err if err.key.startswith("actuator.") else err.prefixed("actuator") from None
-    return act, dict(t)
-
-
-def _arm(t: dict, base_dir: str | None = None):
-    """``[robot] arm = "name" | "path.toml"`` or ``urdf = "path.urdf"`` (with optional
-    ``base_link`` / ``tip_link``): a generic n-joint arm (``ltsmc.arms``).  Relative paths
-    are taken from the scenario file's folder."""
-    from ..arms import Arm, load
-    from ..arms.urdf import read_urdf
-    if "urdf" in t:
-        _check_keys("robot", t, {"urdf", "base_link", "tip_link"})
-        path = Path(t["urdf"])
-        if not path.is_absolute() and base_dir is not None:
-            path = Path(base_dir) / path
-        arm = Arm(read_urdf(path, t.get("base_link"), t.get("tip_link")))
-        return arm, {k: t[k] for k in ("urdf", "base_link", "tip_link") if k in t}
-    _check_keys("robot", t, {"arm"})
-    ref = t["arm"]
-    if isinstance(ref, str) and ref.endswith(".toml") and base_dir is not None \
-            and not Path(ref).is_absolute():
-        ref = str(Path(base_dir) / ref)
-    try:
-        arm = load(ref)
-    except ParameterError as err:
-        raise err.prefixed("robot") from None
-    return arm, {"arm": t["arm"]}
-
-
-def _reference(t: dict, n_joints: int = 3) -> tuple[Reference, dict]:
-    kind = choice("reference.type", t.get("type", "step"), tuple(_REFERENCES))
-    cls, keymap = _REFERENCES[kind]
-    _check_keys("reference", t, {"type", *keymap})
-    kwargs = {keymap[k]: v for k, v in t.items() if k != "type"}
-    if n_joints != 3:
-        kwargs["joints"] = n_joints
-    ref = _build("reference", cls, kwargs)
-    resolved = {"type": kind}
-    resolved.update({k: _plain(getattr(ref, attr)) for k, attr in keymap.items()})
-    return ref, resolved
-
-
 def controller_class(kind: Any, base_dir: str | None = None) -> type[Controller]:
     """The class behind ``controller.type``: a shipped law's name, ``"module:ClassName"``
     (the module found beside the scenario file, then on ``sys.path``), or the name of an
     ``ltsmc.controllers`` entry point of an installed package."""
     import importlib
     import sys
-    from importlib.metadata import entry_points
     if isinstance(kind, str) and kind in CONTROLLERS:
         return CONTROLLERS[kind]
     if not isinstance(kind, str) or not kind:
@@ -334,13 +173,12 @@ def controller_class(kind: Any, base_dir: str | None = None) -> type[Controller]
         if cls is None:
             raise ParameterError("controller.type", f"module {module!r} has no {name!r}", kind)
     else:
-        eps = [ep for ep in entry_points(group="ltsmc.controllers") if ep.name == kind]
-        if not eps:
+        cls = registry.lookup(kind)
+        if cls is None:
             opts = " | ".join(f'"{a}"' for a in CONTROLLERS)
             raise ParameterError("controller.type", f"must be one of {opts}, "
                                  '"module:ClassName" or an ltsmc.controllers entry point',
                                  kind)
-        cls = eps[0].load()
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise ParameterError("controller.type", "must name a subclass of "
                              "ltsmc.controllers.Controller", kind)
@@ -351,7 +189,8 @@ def _controller(t: dict, reference: Reference, plant: Any, base_dir: str | None 
                 ) -> tuple[Controller, dict]:
     kind = t.get("type", "smc")
     cls = controller_class(kind, base_dir)
-    keys = {f.name for f in fields(cls)} - _HIDDEN_FIELDS
+    hidden = {"model", *cls.from_scenario}     # fields the scenario sets, not the user
+    keys = {f.name for f in fields(cls)} - hidden
     _check_keys("controller", t, {"type", "model", *keys})
     model_table = _table(t, "model", "controller.")
     from ..arms import Arm
@@ -364,69 +203,13 @@ def _controller(t: dict, reference: Reference, plant: Any, base_dir: str | None 
     else:  # default: the controller's model is the plant's
         nominal, model_resolved = plant, None
     kwargs = {k: v for k, v in t.items() if k not in ("type", "model")}
-    if kind == "ltsmc":
-        kwargs["step_size"] = [max(a, 1e-12) for a in reference.amplitude.tolist()]
+    kwargs.update(cls.scenario_fields(reference))
     model = nominal if isinstance(nominal, Arm) else Puma560(nominal)
     ctrl = _build("controller", cls, {**kwargs, "model": model})
-    resolved = {"type": kind, **_dataclass_table(ctrl, _HIDDEN_FIELDS)}
+    resolved = {"type": kind, **_dataclass_table(ctrl, hidden)}
     if model_resolved is not None:
         resolved["model"] = model_resolved
     return ctrl, resolved
-
-
-def _disturbance(t: dict, dt: float) -> tuple[Disturbance, dict]:
-    kind = choice("disturbance.type", t.get("type", "none"),
-                  ("none", "band-limited-white-noise"))
-    if kind == "none":
-        _check_keys("disturbance", t, {"type"})
-        return NoDisturbance(), {"type": "none"}
-    _check_keys("disturbance", t, {"type", "rms", "noise_power", "sample_time"})
-    if "rms" in t and "noise_power" in t:
-        raise ParameterError("disturbance.noise_power", "give rms or noise_power, not both",
-                             t["noise_power"])
-    kw = {"hold": t.get("sample_time", 0.1)}
-    for key in ("rms", "noise_power"):
-        if key in t:
-            kw[key] = finite(f"disturbance.{key}", t[key])
-    dist = _build("disturbance", BandLimitedWhiteNoise, kw)
-    hold_ratio(dist.hold, dt)
-    resolved = {"type": kind, "sample_time": dist.hold}
-    if "noise_power" in t:
-        resolved["noise_power"] = dist.noise_power
-    else:
-        resolved["rms"] = dist.rms
-    return dist, resolved
-
-
-def _uncertainty(t: dict) -> tuple[Uncertainty, dict]:
-    kind = choice("uncertainty.type", t.get("type", "none"), ("none", "tolerance", "scale"))
-    _check_keys("uncertainty", t, {"type", "factor", "payload"} if kind != "none"
-                else {"type", "payload"})
-    payload = finite("uncertainty.payload", t.get("payload", 0.0))
-    if payload < 0:
-        raise ParameterError("uncertainty.payload", "must be >= 0 (kg at the wrist centre)",
-                             t.get("payload"))
-    if kind == "none":
-        unc, resolved = NoUncertainty(), {"type": "none"}
-    else:
-        cls = Tolerance if kind == "tolerance" else Scale
-        unc = _build("uncertainty", cls, {"factor": t.get("factor", 1.0)})
-        resolved = {"type": kind, "factor": unc.factor}
-    if payload > 0:
-        unc = WithPayload(unc, payload)
-    resolved["payload"] = payload
-    return unc, resolved
-
-
-def _measurement(t: dict, n_joints: int = 3) -> tuple[MeasurementNoise | None, dict]:
-    kind = choice("measurement.type", t.get("type", "none"), ("none", "white"))
-    if kind == "none":
-        _check_keys("measurement", t, {"type"})
-        return None, {"type": "none"}
-    _check_keys("measurement", t, {"type", "q_std", "qd_std"})
-    m = _build("measurement", MeasurementNoise, {"joints": n_joints, **{
-        k: t[k] for k in ("q_std", "qd_std") if k in t}})
-    return m, {"type": "white", "q_std": list(m.q_std), "qd_std": list(m.qd_std)}
 
 
 def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenario:

@@ -19,7 +19,7 @@ import numpy as np
 from scipy import stats
 
 from ..experiments.document import Document
-from ..experiments.report import fmt
+from ..experiments.document import fmt
 from ..metrics import METRIC_FIELDS
 from ..plotting import plt, save_figure  # headless backend chosen there
 from .spec import Study

@@ -20,7 +20,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..metrics import METRIC_FIELDS
-from ..simulate import failure_message
+from ..run_inputs import failure_message
 from .spec import Study, parse_study
 from .store import Store
 
