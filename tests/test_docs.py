@@ -30,8 +30,11 @@ def _examples(page: Path) -> list[str]:
 
 @pytest.mark.parametrize("page", [p for p in PAGES if _examples(p)], ids=lambda p: p.stem)
 def test_every_page_has_an_example_that_runs(page, tmp_path, monkeypatch):
+    """Each example states what it shows as ``assert`` lines (shapes, values, files), so
+    running it checks the page's claims, not only that the code runs."""
     monkeypatch.chdir(tmp_path)
     for code in _examples(page):
+        assert re.search(r"^assert ", code, re.M), f"{page.name}: an example without a check"
         exec(compile(code, str(page), "exec"), {})
 
 

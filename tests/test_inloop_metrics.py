@@ -155,3 +155,55 @@ def test_an_arm_records_only_what_is_asked_and_its_metrics_use_every_sample():
     metrics_only = peak(simulate_metrics, SMC(model=arm), **long)
     assert recorded > 164e6
     assert metrics_only < 0.4 * recorded, (metrics_only, recorded)
+
+
+_NEW_METRIC = '''
+import json, sys
+import numpy as np
+from numba.extending import register_jitable
+import ltsmc.metric_registry as MR
+
+
+@register_jitable(error_model="numpy")
+def _update(FA, IA, f, i, j, l, k, m, n, e, u, c, lim, sat_on):
+    FA[f, j, l] = max(FA[f, j, l], abs(e))
+
+
+MR.METRICS = MR.METRICS + (MR.Metric(
+    "max_abs_error", "rad", "largest |e| after the step", "post",
+    lambda w: np.max(np.abs(w.e)), _update, lambda fa, ia, s: fa[:, 0], floats=(0.0,)),)
+
+from ltsmc import arms, simulate
+from ltsmc.controllers import ComputedTorque
+from ltsmc.metrics import METRIC_UNITS, metrics_from_samples
+from ltsmc.references import Step
+kw = dict(reference=Step(final=(1.0, 0.5), time=0.2, joints=2), duration=1.0, batch=2)
+ctrl = ComputedTorque(model=arms.load("planar-2"))
+fast = simulate(ctrl, **kw)
+ref = simulate(ctrl, engine_name="reference", **kw)
+print(json.dumps({"unit": METRIC_UNITS["max_abs_error"], "engine": fast.info["engine"],
+                  "fast": fast.metrics.max_abs_error.tolist(),
+                  "reference": ref.metrics.max_abs_error.tolist(),
+                  "samples": metrics_from_samples(fast).max_abs_error.tolist(),
+                  "by_hand": np.abs(fast.e[:, 200:]).max(axis=1).tolist()}))
+'''
+
+
+def test_a_new_metric_is_one_definition():
+    """One Metric appended to the registry (name, unit, sample definition, accumulator)
+    is a field of the results, has its unit, is accumulated in the compiled loop and
+    computed from samples by the reference engine, the two equal (and equal to the
+    definition by hand).  In a subprocess: the registry
+    is read when ltsmc's metrics are imported."""
+    import json
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-c", _NEW_METRIC], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert r["unit"] == "rad" and r["engine"] == "fast"
+    np.testing.assert_allclose(r["fast"], r["reference"], rtol=1e-12)
+    np.testing.assert_allclose(r["fast"], r["samples"], rtol=1e-12)
+    np.testing.assert_allclose(r["fast"], r["by_hand"], rtol=1e-12)
+    assert min(min(row) for row in r["fast"]) > 0.1

@@ -137,3 +137,44 @@ def test_report_corrected_sentences(quick):
                     r"([0-9.]+) \[[^]]*\] against LTSMC's ([0-9.]+)", md)
     assert obj and float(obj.group(1)) == pytest.approx(float(obj.group(2)), rel=1e-2)
     assert "the optimiser's variation, not an effect of the tuning law" in md
+
+
+def test_the_tables_hold_the_runs_own_numbers(quick):
+    """metrics.csv holds the metrics of the saved trajectories (recomputed here from their
+    samples, the readable definitions), and every scored row of claims.csv is that
+    scenario's value with the verdict of the documented rule: the report's numbers are
+    the runs' own, not copied or rounded on the way."""
+    from ltsmc.experiments.claims import CLAIMS, _verdict
+    from ltsmc.metrics import METRIC_UNITS, metrics_from_samples
+    from ltsmc.trajectory import Trajectory
+    with open(quick / "metrics.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    table = {(r["scenario"], int(r["joint"])): r for r in rows}
+    checked = 0
+    for name in ("paper-smc", "paper-ltsmc", "paper-smc-noise", "paper-ltsmc-noise"):
+        m = metrics_from_samples(Trajectory.load(quick / "runs" / name / "trajectory.npz"))
+        for j in range(3):
+            row = table[(name, j + 1)]
+            for f in ("rise_time", "overshoot_pct", "rms_ss", "steady_state_error",
+                      "tv_per_s"):
+                printed = float(row[f"{f} [{METRIC_UNITS[f]}]"])
+                np.testing.assert_allclose(printed, getattr(m, f)[0, j], rtol=1e-9,
+                                           equal_nan=True, err_msg=f"{name} {f} {j + 1}")
+                checked += 1
+    assert checked == 60
+    with open(quick / "claims.csv") as fh:
+        claims = list(csv.DictReader(fh))
+    scenario = {("no disturbance", "SMC"): "paper-smc", ("no disturbance", "LTSMC"): "paper-ltsmc",
+                ("40% disturbance", "SMC"): "paper-smc-noise",
+                ("40% disturbance", "LTSMC"): "paper-ltsmc-noise"}
+    n = 0
+    for c in CLAIMS:
+        for row in (r for r in claims if r["case"] == c.case and r["quantity"] == c.label):
+            src = table[(scenario[(c.case, row["controller"])], int(row["joint"]))]
+            measured = float(src[f"{c.metric} [{METRIC_UNITS[c.metric]}]"])
+            assert float(row["measured"]) == pytest.approx(measured, rel=1e-12, nan_ok=True)
+            reached = math.isfinite(float(src["rise_time [s]"]))
+            assert row["verdict"] == _verdict(c.metric, float(row["claimed"]), measured,
+                                              reached)
+            n += 1
+    assert n == len(CLAIMS) * 2 * 3

@@ -235,8 +235,11 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
 def _digest() -> str:
     """Hash of the kernel's source files, read once per process, when this module is
     imported (the code the process runs): a file edited while a process runs must not
-    put that process's kernels under the new code's key."""
-    return source_digest(" ".join(_LLVM_OPTIONS).encode())
+    put that process's kernels under the new code's key.  The metrics' loop code is
+    generated from the metric registry, so its text is part of the key as well."""
+    return source_digest(" ".join(_LLVM_OPTIONS).encode(),
+                         ML.accumulate.__ltsmc_source__.encode(),
+                         ML.reset_lanes.__ltsmc_source__.encode())
 
 
 # LLVM settings while an arm kernel compiles: inline the formulas into the lane loops,

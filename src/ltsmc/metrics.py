@@ -36,147 +36,37 @@ Quantities that do not exist (a joint that never rises, a law without S) are NaN
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field, fields
+from dataclasses import field, make_dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .metric_defs import (HF_CUTOFF_HZ, SETTLING_BAND, high_frequency_power, overshoot_pct,
+                          rise_time, settling_time, sign_change_rate, total_variation_rate)
+from .metric_registry import METRICS, Window
 
 if TYPE_CHECKING:
     from .trajectory import Trajectory
 
 __all__ = ["StepMetrics", "compute_metrics", "metrics_from_samples", "METRIC_UNITS",
            "METRIC_DESCRIPTIONS", "rise_time", "overshoot_pct", "settling_time",
-           "total_variation_rate", "high_frequency_power", "sign_change_rate", "METRIC_FIELDS"]
+           "total_variation_rate", "high_frequency_power", "sign_change_rate", "METRIC_FIELDS",
+           "HF_CUTOFF_HZ", "SETTLING_BAND"]
 
 Array = NDArray[np.float64]
-HF_CUTOFF_HZ = 10.0
 TAU_CHUNK = 64         # runs whose full-rate torque is held at once for the spectra
-SETTLING_BAND = 0.02
 LAST_WINDOW_S = 1.0
 
 
-# --------------------------------------------------------------------- 1-D definitions
-def _first_crossing(t: Array, y: Array, level: float) -> float:
-    """Interpolated first time y reaches ``level`` from below (y, level already signed)."""
-    idx = np.flatnonzero(y >= level)
-    if idx.size == 0:
-        return np.nan
-    k = int(idx[0])
-    if k == 0 or y[k] == level:
-        return float(t[k])
-    y0, y1 = y[k - 1], y[k]
-    return float(t[k - 1] + (level - y0) * (t[k] - t[k - 1]) / (y1 - y0))
-
-
-def rise_time(t: Array, y: Array, y0: float, yf: float, lo: float = 0.1, hi: float = 0.9
-              ) -> float:
-    """10-90 % rise time of ``y`` stepping from ``y0`` to ``yf`` (interpolated)."""
-    dy = yf - y0
-    if dy == 0:
-        return np.nan
-    z = (y - y0) / dy
-    return _first_crossing(t, z, hi) - _first_crossing(t, z, lo)
-
-
-def _step_info(t: Array, y: Array, y0: float, yf: float) -> dict[str, float] | None:
-    """python-control's ``step_info`` on the response shifted to start at 0, with the
-    commanded final value passed explicitly (it assumes a start at 0, ignores a final
-    value of 0 and returns absolute times, so ``t`` must already start at the step)."""
-    dy = yf - y0
-    if dy == 0:
-        return None
-    if not np.any(np.sign(dy) * (y - y0) >= 0.9 * abs(dy)):
-        # step_info raises IndexError when the response never reaches 90 % of the step;
-        # such a response has not settled and has not overshot
-        return {"Overshoot": 0.0, "SettlingTime": np.nan}
-    with warnings.catch_warnings():  # python-control may warn about optional backends
-        warnings.simplefilter("ignore")
-        import control
-    return control.step_info(y - y0, t, yfinal=dy, SettlingTimeThreshold=SETTLING_BAND)
-
-
-def overshoot_pct(y: Array, y0: float, yf: float, t: Array | None = None) -> float:
-    """Percent overshoot beyond ``yf`` relative to the step size (python-control)."""
-    info = _step_info(np.arange(y.size, dtype=float) if t is None else t, y, y0, yf)
-    return np.nan if info is None else float(info["Overshoot"])
-
-
-def settling_time(t: Array, y: Array, y0: float, yf: float) -> float:
-    """Time of the first sample after the last one with ``|y - yf| >= 2 %`` of the step
-    (python-control's definition; ``t`` starts at the step; NaN if never settled)."""
-    info = _step_info(t, y, y0, yf)
-    return np.nan if info is None else float(info["SettlingTime"]) - float(t[0])
-
-
-def total_variation_rate(t: Array, u: Array) -> float:
-    """``sum |diff u| / (t[-1] - t[0])``."""
-    span = t[-1] - t[0]
-    return float(np.sum(np.abs(np.diff(u))) / span) if span > 0 else np.nan
-
-
-def high_frequency_power(t: Array, u: Array, cutoff: float = HF_CUTOFF_HZ) -> float:
-    """Mean-square content of ``u`` above ``cutoff`` Hz (one-sided periodogram, mean removed).
-
-    By Parseval, summing the periodogram over all frequencies gives the variance of u.
-    """
-    if t.size < 4:
-        return np.nan
-    from scipy.signal import periodogram
-    fs = 1.0 / (t[1] - t[0])
-    f, pxx = periodogram(u, fs=fs, detrend="constant", scaling="density")
-    return float(np.sum(pxx[f > cutoff]) * (f[1] - f[0]))
-
-
-def sign_change_rate(t: Array, s: Array) -> float:
-    """Strict sign changes of ``s`` per second."""
-    span = t[-1] - t[0]
-    if span <= 0:
-        return np.nan
-    sg = np.sign(s)
-    sg = sg[sg != 0]
-    return float(np.count_nonzero(sg[1:] != sg[:-1]) / span)
-
-
-def _reaching_time(t: Array, s: Array, phi: float | None) -> float:
-    if phi is not None:
-        idx = np.flatnonzero(np.abs(s) <= phi)
-        return float(t[idx[0]]) if idx.size else np.nan
-    sg = np.sign(s)
-    idx = np.flatnonzero((sg[1:] != sg[:-1]) | (sg[1:] == 0))
-    return float(t[idx[0] + 1]) if idx.size else np.nan
-
-
 # ------------------------------------------------------------------------ dataclass
-@dataclass
-class StepMetrics:
-    """Metrics of a batch, each field an array of shape ``(B, 3)`` (run, joint)."""
-
-    rise_time: Array
-    overshoot_pct: Array
-    settling_time: Array
-    steady_state_error: Array
-    final_error: Array
-    rms_full: Array
-    rms_ss: Array
-    tv_per_s: Array
-    hf_power: Array
-    switch_rate: Array
-    effort_rms: Array
-    reaching_time: Array
-    reaching_bound: Array
-    iae: Array
-    itae: Array
-    peak_torque: Array
-    saturation_fraction: Array
-    failed: NDArray[np.int64] | None = field(default=None, compare=False)
-    """``(B, 2)``: sample index and joint (0-based) where a run diverged, -1 if it did
-    not (set by :func:`ltsmc.simulate_metrics`; the metrics of such a run are NaN)."""
+class _Metrics:
+    """Methods of :class:`StepMetrics` (its fields come from the metric registry)."""
 
     def records(self, **extra: Any) -> list[dict[str, Any]]:
         """One flat record per (run, joint), with ``extra`` keys first."""
         out = []
-        n_runs, n_joints = self.rise_time.shape
+        n_runs, n_joints = getattr(self, METRIC_FIELDS[0]).shape
         for b in range(n_runs):
             for j in range(n_joints):
                 rec = dict(extra)
@@ -192,7 +82,7 @@ class StepMetrics:
             return {name: np.nanmean(getattr(self, name), axis=0) for name in METRIC_FIELDS}
 
     @classmethod
-    def concatenate(cls, parts: "list[StepMetrics]") -> "StepMetrics":
+    def concatenate(cls, parts: list) -> Any:
         """Metrics of consecutive batches as one batch."""
         kw = {name: np.concatenate([getattr(p, name) for p in parts]) for name in METRIC_FIELDS}
         if all(p.failed is not None for p in parts):
@@ -200,37 +90,24 @@ class StepMetrics:
         return cls(**kw)
 
 
-METRIC_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(StepMetrics) if f.name != "failed")
+#: every metric's name, in the registry's order (:data:`ltsmc.metric_registry.METRICS`)
+METRIC_FIELDS: tuple[str, ...] = tuple(m.name for m in METRICS)
+
+StepMetrics = make_dataclass(
+    "StepMetrics", [(name, "Array") for name in METRIC_FIELDS]
+    + [("failed", "NDArray[np.int64] | None", field(default=None, compare=False))],
+    bases=(_Metrics,))
+StepMetrics.__module__ = __name__
+StepMetrics.__doc__ = (
+    "Metrics of a batch: one field per metric of the registry (:data:`METRIC_FIELDS`), "
+    "each an array of shape ``(B, n)`` (run, joint), and ``failed`` ``(B, 2)``: the sample "
+    "index and joint (0-based) where a run diverged, -1 if it did not (set by "
+    ":func:`ltsmc.simulate_metrics`; the metrics of such a run are NaN).")
 
 #: Unit of every metric (written into metrics.json and the metrics.csv headers).
-METRIC_UNITS: dict[str, str] = {
-    "rise_time": "s", "overshoot_pct": "%", "settling_time": "s",
-    "steady_state_error": "rad", "final_error": "rad", "rms_full": "rad", "rms_ss": "rad",
-    "tv_per_s": "N m/s", "hf_power": "N^2 m^2", "switch_rate": "1/s", "effort_rms": "N m",
-    "reaching_time": "s", "reaching_bound": "s", "iae": "rad s", "itae": "rad s^2",
-    "peak_torque": "N m", "saturation_fraction": "1",
-}
+METRIC_UNITS: dict[str, str] = {m.name: m.unit for m in METRICS}
 #: One line per metric: what it measures (the module docstring has the exact rules).
-METRIC_DESCRIPTIONS: dict[str, str] = {
-    "rise_time": "10-90 % rise time after the step",
-    "overshoot_pct": "overshoot beyond the target, % of the step",
-    "settling_time": "time to stay within 2 % of the step",
-    "steady_state_error": "mean |e| over the last 1 s",
-    "final_error": "|e| at the end",
-    "rms_full": "RMS e over the whole post-step window (contains the step itself)",
-    "rms_ss": "RMS e over the last 1 s (settled)",
-    "tv_per_s": "total variation of the controller torque per second (chattering)",
-    "hf_power": "mean-square controller torque above 10 Hz",
-    "switch_rate": "sign changes of S per second",
-    "effort_rms": "RMS controller torque",
-    "reaching_time": "first time S reaches the boundary layer (or changes sign)",
-    "reaching_bound": "|S(t_step)| / guaranteed reaching rate",
-    "iae": "integral of |e| over the post-step window",
-    "itae": "integral of (t - t_step) |e| over the post-step window",
-    "peak_torque": "largest applied torque |tau| after the step",
-    "saturation_fraction": "share of post-step samples with |tau_cmd| >= the torque limit",
-}
-assert set(METRIC_UNITS) == set(METRIC_FIELDS) == set(METRIC_DESCRIPTIONS)
+METRIC_DESCRIPTIONS: dict[str, str] = {m.name: m.description for m in METRICS}
 
 
 def csv_header(name: str) -> str:
@@ -298,12 +175,14 @@ def step_levels(ref: Array, last: Array) -> tuple[int, float, float]:
 
 
 def metrics_from_samples(traj: Trajectory, batched_spectra: bool = False) -> StepMetrics:
-    """All metrics from the recorded samples, one run and joint at a time, with scipy's
-    ``periodogram`` and python-control's ``step_info``: the readable definition against
-    which the in-loop accumulation of the fast engine is tested.  On a thinned record
-    the metrics are those of the thinned signal.  ``batched_spectra``: ``hf_power`` from
-    one batched FFT per joint (:func:`hf_power_rows`, the fast engine's; equal to the
-    per-run periodogram to rounding, tested) instead of one periodogram per run."""
+    """All metrics from the recorded samples, one run and joint at a time: each metric's
+    ``samples`` definition (:data:`ltsmc.metric_registry.METRICS`, with scipy's
+    ``periodogram`` and python-control's ``step_info``) on a :class:`Window` of the run,
+    the readable definition against which the in-loop accumulation of the fast engine is
+    tested.  On a thinned record the metrics are those of the thinned signal.
+    ``batched_spectra``: ``hf_power`` from one batched FFT per joint
+    (:func:`hf_power_rows`, the fast engine's; equal to the per-run periodogram to
+    rounding, tested) instead of one periodogram per run."""
     t = traj.t
     n_runs = traj.batch
     n_joints = traj.q.shape[2]
@@ -315,44 +194,28 @@ def metrics_from_samples(traj: Trajectory, batched_spectra: bool = False) -> Ste
     last = t >= t[-1] - LAST_WINDOW_S - 1e-9 * traj.control_dt
     limit = _torque_limit(traj.info)
     cmd = traj.diagnostics.get("tau_cmd", traj.tau)
+    spectral = [m for m in METRICS if m.group == "spectral"]
     if batched_spectra:
         ks = np.array([step_levels(traj.q_ref[0, :, j], last)[0] for j in range(n_joints)],
                       dtype=np.int64)
         out["hf_power"][:] = hf_power_rows(traj.tau, t, ks)
     for j in range(n_joints):
         k0, y0, dy = step_levels(traj.q_ref[0, :, j], last)
-        yf = y0 + dy
         tw = t[k0:] - t[k0]
+        wanted = [m for m in METRICS if (m.group != "step" or dy != 0.0)
+                  and (m.group != "sliding" or s_all is not None)
+                  and (not m.needs_eta or eta_all is not None)
+                  and not (batched_spectra and m in spectral)]
         for b in range(n_runs):
-            y = traj.q[b, k0:, j]
-            if dy != 0.0:
-                out["rise_time"][b, j] = rise_time(tw, y, y0, yf)
-                info = _step_info(tw, y, y0, yf)
-                out["overshoot_pct"][b, j] = info["Overshoot"]
-                out["settling_time"][b, j] = info["SettlingTime"]
-            ew = e[b, k0:, j]
-            out["steady_state_error"][b, j] = np.mean(np.abs(e[b, last, j]))
-            out["final_error"][b, j] = abs(e[b, -1, j])
-            out["rms_full"][b, j] = np.sqrt(np.mean(ew**2))
-            out["rms_ss"][b, j] = np.sqrt(np.mean(e[b, last, j] ** 2))
-            u = traj.tau[b, k0:, j]
-            m_idx = np.arange(ew.size)
-            out["iae"][b, j] = traj.control_dt * np.sum(np.abs(ew))
-            out["itae"][b, j] = traj.control_dt * traj.control_dt * np.sum(m_idx * np.abs(ew))
-            out["peak_torque"][b, j] = np.max(np.abs(u))
-            out["saturation_fraction"][b, j] = (
-                0.0 if limit is None else np.mean(np.abs(cmd[b, k0:, j]) >= limit[j]))
-            out["tv_per_s"][b, j] = total_variation_rate(tw, u)
-            if not batched_spectra:
-                out["hf_power"][b, j] = high_frequency_power(tw, u)
-            out["effort_rms"][b, j] = np.sqrt(np.mean(u**2))
-            if s_all is not None:
-                s = s_all[b, k0:, j]
-                out["switch_rate"][b, j] = sign_change_rate(tw, s)
-                out["reaching_time"][b, j] = _reaching_time(
-                    tw, s, None if phi is None else phi[b if phi.shape[0] > 1 else 0, j])
-                if eta_all is not None:
-                    out["reaching_bound"][b, j] = abs(s[0]) / eta_all[b, k0, j]
+            w = Window(t=tw, y=traj.q[b, k0:, j], y0=y0, yf=y0 + dy, dy=dy, e=e[b, k0:, j],
+                       e_last=e[b, last, j], e_end=e[b, -1, j], u=traj.tau[b, k0:, j],
+                       cmd=cmd[b, k0:, j], limit=None if limit is None else limit[j],
+                       s=None if s_all is None else s_all[b, k0:, j],
+                       eta0=None if eta_all is None else eta_all[b, k0, j],
+                       phi=None if phi is None else phi[b if phi.shape[0] > 1 else 0, j],
+                       dt=traj.control_dt)
+            for m in wanted:
+                out[m.name][b, j] = m.samples(w)
     return StepMetrics(**out)
 
 
