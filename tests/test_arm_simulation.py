@@ -53,7 +53,9 @@ def test_fast_engine_equals_reference_on_six_and_seven_joints(name):
     assert a.q.shape[2] == arm.n
 
 
-@pytest.mark.parametrize("name", ["planar-2", "panda"])
+# the Panda's case compiles a 7-joint computed-torque kernel for this test alone (27 s of a
+# cold suite; its reference engine takes 18 s): -m slow
+@pytest.mark.parametrize("name", ["planar-2", pytest.param("panda", marks=pytest.mark.slow)])
 def test_computed_torque_with_an_exact_model_gives_the_linear_error_dynamics(name):
     """With the plant equal to the nominal model, computed torque makes every joint's error
     obey e'' + Kv e' + Kp e = 0 whatever the arm: Kp = 100, Kv = 20 is critically damped,
