@@ -303,3 +303,18 @@ def test_a_batch_of_candidates_equals_each_candidate_alone(law, arm_name):
         for f in METRIC_FIELDS:
             np.testing.assert_array_equal(getattr(ref, f)[1:], getattr(ref_alone, f),
                                           err_msg=f)
+
+
+def test_laws_tuned_side_by_side_give_the_one_by_one_result(tuning_dir, monkeypatch):
+    """The laws of a tuning run on one thread each (a generation is one block of lanes,
+    one thread's work): the stored evaluations are those of tuning them one after the
+    other, bit for bit."""
+    import os
+    two = run_tuning(str(tuning_dir / "t.toml"), tuning_dir / "two", quiet=True)
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    one = run_tuning(str(tuning_dir / "t.toml"), tuning_dir / "one", quiet=True)
+    assert two["best"] == one["best"]
+    rows = [list(sqlite3.connect(tuning_dir / d / "tuning.sqlite").execute(
+        "SELECT law, gen, idx, x, told, metrics FROM evals ORDER BY law, gen, idx"))
+        for d in ("two", "one")]
+    assert rows[0] == rows[1] and len(rows[0]) == 24

@@ -19,8 +19,10 @@ import csv
 import io
 import json
 import math
+import os
 import sqlite3
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -41,9 +43,12 @@ PENALTY = 1e9
 
 
 class _Store:
+    """The tuning's SQLite store; shared by the laws' threads (one lock around it)."""
+
     def __init__(self, path: Path):
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.conn = sqlite3.connect(path)
+        self.lock = threading.Lock()
+        self.conn = sqlite3.connect(path, check_same_thread=False)
         self.conn.execute("PRAGMA journal_mode=WAL")
         with self.conn:
             self.conn.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
@@ -73,11 +78,12 @@ class _Store:
                                  show_value=False)
 
     def generation(self, law: str, gen: int) -> list[tuple]:
-        return list(self.conn.execute("SELECT idx, x, told FROM evals WHERE law=? AND gen=? "
-                                      "ORDER BY idx", (law, gen)))
+        with self.lock:
+            return list(self.conn.execute("SELECT idx, x, told FROM evals WHERE law=? AND "
+                                          "gen=? ORDER BY idx", (law, gen)))
 
     def write(self, rows: list[tuple]) -> None:
-        with self.conn:       # one generation, one transaction
+        with self.lock, self.conn:       # one generation, one transaction
             self.conn.executemany("INSERT OR REPLACE INTO evals VALUES (?,?,?,?,?,?,?,?,?)",
                                   rows)
 
@@ -182,52 +188,75 @@ def run_tuning(arg: str, out: str | Path | None = None, resume: bool = False,
 
 
 def _tune(tu: Tuning, store: "_Store", out: Path, quiet: bool, client) -> dict[str, Any]:
-    import cmaes
+    """Every law of ``tu``; the laws are independent (each its own CMA-ES seed and
+    kernel), so locally they are tuned side by side, one thread per core (the kernels
+    release the GIL: a generation of 16 candidates x 4 runs is one block of lanes, one
+    thread's work), with the same results as one after the other."""
+    from concurrent.futures import ThreadPoolExecutor
     t0 = time.perf_counter()
-    tuning_runs = list(range(tu.seeds))
-    best: dict[str, dict] = {}
-    for li, law in enumerate(tu.laws):
-        dim = tu.dim(law)
-        opt = cmaes.CMA(mean=np.full(dim, 0.5), sigma=0.3, bounds=np.tile([0.0, 1.0], (dim, 1)),
-                        seed=tu.seed + li, population_size=tu.population)
-        best_law = {"told": math.inf}
-        bar = None
-        if not quiet:
-            from tqdm import tqdm
-            bar = tqdm(total=tu.generations * tu.population, desc=law, unit="eval",
-                       file=sys.stderr, leave=True)
-        for gen in range(tu.generations):
-            xs = [opt.ask() for _ in range(tu.population)]
-            stored = store.generation(law, gen)
-            if len(stored) == tu.population:          # resumed: replay, do not recompute
-                for (_, xj, _), x in zip(stored, xs):
-                    if not np.allclose(json.loads(xj), x, rtol=0, atol=1e-12):
-                        raise ParameterError("tune", "the stored candidates do not replay "
-                                             "(another optimiser version?); use another "
-                                             "--out", show_value=False)
-                told = [r[2] for r in stored]
-            else:
-                m = _evaluate_spread(tu, law, xs, tuning_runs, client)
-                obj, feas, told_a, summ = _score(tu, m, tu.population)
-                told = told_a.tolist()
-                store.write([(law, gen, i, json.dumps(x.tolist()),
-                              json.dumps(tu.decode(law, x)), float(obj[i]), int(feas[i]),
-                              float(told[i]), json.dumps(summ[i]))
-                             for i, x in enumerate(xs)])
-            opt.tell(list(zip(xs, told)))
-            i_best = int(np.argmin(told))
-            if told[i_best] < best_law["told"]:
-                best_law = {"told": told[i_best], "x": xs[i_best], "gen": gen}
-            if bar is not None:
-                bar.update(tu.population)
-                bar.set_postfix(best=f"{best_law['told']:.4g}")
-        if bar is not None:
-            bar.close()
-        best[law] = best_law
+    workers = 1 if client is not None else max(1, min(len(tu.laws), os.cpu_count() or 1))
+    stop = threading.Event()          # Ctrl-C or an error: the other laws stop too
+    pool = ThreadPoolExecutor(workers)
+    try:
+        futures = [pool.submit(_tune_law, tu, store, li, law, quiet, client, stop)
+                   for li, law in enumerate(tu.laws)]
+        best = {law: f.result() for law, f in zip(tu.laws, futures)}
+    except BaseException:
+        stop.set()                    # each law ends after its current generation (stored)
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown()
     _outputs(tu, store, best, out)
     return {"out": str(out), "wall_s": time.perf_counter() - t0,
             "best": {law: {"objective": b["told"], "feasible": b["told"] < PENALTY,
                            "changes": tu.decode(law, b["x"])} for law, b in best.items()}}
+
+
+def _tune_law(tu: Tuning, store: "_Store", li: int, law: str, quiet: bool, client,
+              stop: threading.Event) -> dict:
+    """CMA-ES on one law: its generations, stored (or replayed on resume); the best.
+    Ends after a stored generation once ``stop`` is set."""
+    import cmaes
+    tuning_runs = list(range(tu.seeds))
+    dim = tu.dim(law)
+    opt = cmaes.CMA(mean=np.full(dim, 0.5), sigma=0.3, bounds=np.tile([0.0, 1.0], (dim, 1)),
+                    seed=tu.seed + li, population_size=tu.population)
+    best_law = {"told": math.inf}
+    bar = None
+    if not quiet:
+        from tqdm import tqdm
+        bar = tqdm(total=tu.generations * tu.population, desc=law, unit="eval",
+                   file=sys.stderr, leave=True, position=li)
+    for gen in range(tu.generations):
+        if stop.is_set():
+            raise KeyboardInterrupt
+        xs = [opt.ask() for _ in range(tu.population)]
+        stored = store.generation(law, gen)
+        if len(stored) == tu.population:          # resumed: replay, do not recompute
+            for (_, xj, _), x in zip(stored, xs):
+                if not np.allclose(json.loads(xj), x, rtol=0, atol=1e-12):
+                    raise ParameterError("tune", "the stored candidates do not replay "
+                                         "(another optimiser version?); use another "
+                                         "--out", show_value=False)
+            told = [r[2] for r in stored]
+        else:
+            m = _evaluate_spread(tu, law, xs, tuning_runs, client)
+            obj, feas, told_a, summ = _score(tu, m, tu.population)
+            told = told_a.tolist()
+            store.write([(law, gen, i, json.dumps(x.tolist()),
+                          json.dumps(tu.decode(law, x)), float(obj[i]), int(feas[i]),
+                          float(told[i]), json.dumps(summ[i]))
+                         for i, x in enumerate(xs)])
+        opt.tell(list(zip(xs, told)))
+        i_best = int(np.argmin(told))
+        if told[i_best] < best_law["told"]:
+            best_law = {"told": told[i_best], "x": xs[i_best], "gen": gen}
+        if bar is not None:
+            bar.update(tu.population)
+            bar.set_postfix(best=f"{best_law['told']:.4g}")
+    if bar is not None:
+        bar.close()
+    return best_law
 
 
 def _outputs(tu: Tuning, store: _Store, best: dict, out: Path) -> None:
