@@ -280,8 +280,9 @@ def test_bad_input_names_the_key():
         Link(name="x", mass=1.0, inertia=(1.0, 1.0, 1.0, 2.0, 0.0, 0.0))
     with pytest.raises(ParameterError, match="link 'x'.mass: must be >= 0"):
         Link(name="x", mass=-1.0)
-    with pytest.raises(ParameterError, match="an arm has 1 to 7 joints"):
-        ArmDescription("big", tuple(Link(name=f"j{i}") for i in range(8)))
+    with pytest.raises(ParameterError, match="an arm has at least one joint"):
+        ArmDescription("none", ())
+    assert ArmDescription("long", tuple(Link(name=f"j{i}") for i in range(12))).n == 12
 
 
 def test_arm_file_errors(tmp_path):

@@ -114,8 +114,14 @@ def test_urdf_scenario_runs(tmp_path):
         '[reference]\nfinal = [0.5, 0.2]\ntime = 0.2\n[controller]\ntype = "smc"\n'
         'lam = 5.0\nK = 20.0\n')
     sc = load_scenario(tmp_path / "s.toml")
-    assert sc.resolved["robot"] == {"urdf": "arm.urdf"}
+    # stored resolved: the written scenario runs again from another folder
+    assert sc.resolved["robot"] == {"urdf": str((tmp_path / "arm.urdf").resolve())}
     assert sc.run_metrics().final_error.shape == (1, 2)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "scenario.resolved.toml").write_text(sc.to_toml())
+    again = load_scenario(elsewhere / "scenario.resolved.toml")
+    assert again.controller.model.description.links == sc.controller.model.description.links
 
 
 def test_urdf_arm_in_two_blocks_equals_the_reference(tmp_path):
@@ -141,7 +147,7 @@ def test_urdf_arm_in_two_blocks_equals_the_reference(tmp_path):
      "mass"),
     (('iyy="0.083" izz="0.083" ixy="0" ixz="0" iyz="0"/></inertial></link>\n  <link name="l2">',
       'iyy="0.083" izz="0.083" ixy="1" ixz="0" iyz="0"/></inertial></link>\n  <link name="l2">'),
-     "link 'l1' has an inertia tensor that is not positive definite"),
+     "link 'l1' has an inertia tensor that is not positive semi-definite"),
     (('type="continuous"', 'type="prismatic"'), "joint 'elbow' is 'prismatic'"),
 ])
 def test_bad_urdf_names_the_link_or_joint(tmp_path, change, msg):
@@ -156,10 +162,127 @@ def test_missing_inertial_and_branching_name_the_link(tmp_path):
                           '    <inertia ixx="1e-4" iyy="0.083" izz="0.083" ixy="0" ixz="0" '
                           'iyz="0"/></inertial></link>', '<link name="l2"/>')
     assert text != PLANAR
-    with pytest.raises(ParameterError, match="link 'l2' has no <inertial>"):
+    # l2 carries the tool: it has a body; without the tool's mass it has none
+    assert read_urdf(_write(tmp_path, text)).links[1].mass == pytest.approx(0.2)
+    text = text.replace('<mass value="0.2"/>', '<mass value="0"/>').replace(
+        'ixx="1e-4" iyy="1e-4" izz="1e-4"', 'ixx="0" iyy="0" izz="0"')
+    with pytest.raises(ParameterError, match="link 'l2' moves \\(joint 'elbow'\\) but has no "
+                       "mass, nor has anything attached to it"):
         read_urdf(_write(tmp_path, text))
     branch = PLANAR.replace("</robot>", '<link name="side"/><joint name="j" type="fixed">'
                             '<parent link="l1"/><child link="side"/></joint></robot>')
-    with pytest.raises(ParameterError, match="tip_link: is needed: link 'l1' branches"):
+    with pytest.raises(ParameterError, match="tip_link: is needed: link 'l1' branches into "
+                       "'l2', 'side'; the chain could end at 'side', 'tool'"):
         read_urdf(_write(tmp_path, branch))
     assert read_urdf(_write(tmp_path, branch), tip_link="tool").n == 2
+
+
+# a gripper on the planar arm's tool: one revolute finger (mimicked by a second), a
+# massless sensor frame, and the tool itself
+GRIPPER = PLANAR.replace("</robot>", """
+  <link name="sensor"/>
+  <joint name="sensor_mount" type="fixed"><parent link="tool"/><child link="sensor"/>
+    <origin xyz="0.05 0 0"/></joint>
+  <link name="finger_a"><inertial><origin xyz="0.1 0 0"/><mass value="0.3"/>
+    <inertia ixx="1e-4" iyy="2e-4" izz="3e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="finger_b"><inertial><origin xyz="0.1 0 0"/><mass value="0.3"/>
+    <inertia ixx="1e-4" iyy="2e-4" izz="3e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="finger_a_joint" type="revolute"><parent link="tool"/><child link="finger_a"/>
+    <origin xyz="0.1 0.05 0"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="finger_b_joint" type="revolute"><parent link="tool"/><child link="finger_b"/>
+    <origin xyz="0.1 -0.05 0"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/>
+    <mimic joint="finger_a_joint" multiplier="-1"/></joint>
+</robot>""")
+
+
+def _fixed_at(text: str, angles: dict) -> str:
+    """The same robot with each named revolute joint made fixed, rotated by its angle
+    about its z axis (the hand-made equivalent of locking it)."""
+    import re
+    for name, q in angles.items():
+        pat = re.compile(r'<joint name="%s" type="revolute">(.*?)<origin xyz="([^"]*)"/>'
+                         r'(.*?)</joint>' % name, re.S)
+        text = pat.sub(lambda m: f'<joint name="{name}" type="fixed">{m.group(1)}'
+                       f'<origin xyz="{m.group(2)}" rpy="0 0 {q!r}"/></joint>', text)
+    return text
+
+
+def test_a_gripper_is_locked_and_its_bodies_ride_on_the_last_link(tmp_path):
+    """Joints off the chain are locked (a mimic follows its leader) and their bodies are
+    attached to the link they hang from: M(q) and the bias equal those of the same robot
+    with the finger joints made fixed at those angles by hand; a massless frame is no
+    body; what was done is in the notes."""
+    locked = read_urdf(_write(tmp_path, GRIPPER), tip_link="tool",
+                       lock={"finger_a_joint": 0.4})
+    by_hand = read_urdf(_write(tmp_path, _fixed_at(GRIPPER, {"finger_a_joint": 0.4,
+                                                            "finger_b_joint": -0.4}), "h.urdf"),
+                        tip_link="tool")
+    assert locked.n == by_hand.n == 2
+    assert "locked 'finger_b_joint' at -0.4" in locked.notes and \
+        "frame 'sensor' (no mass)" in locked.notes
+    a, b = arms.Arm(locked), arms.Arm(by_hand)
+    q, qd, qdd = _states(2)
+    np.testing.assert_allclose(a.mass_matrix(q), b.mass_matrix(q), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(a.inverse_dynamics(q, qd, qdd), b.inverse_dynamics(q, qd, qdd),
+                               rtol=0, atol=1e-12)
+    # the fingers' 0.6 kg ride on link 2: its mass is 1 + 0.2 + 0.6
+    assert locked.links[1].mass == pytest.approx(1.8, rel=1e-15)
+    neutral = read_urdf(_write(tmp_path, GRIPPER), tip_link="tool")
+    assert not np.allclose(arms.Arm(neutral).mass_matrix(q), a.mass_matrix(q))
+
+
+def test_bad_lock_and_joint_lists_name_the_key(tmp_path):
+    path = _write(tmp_path, GRIPPER)
+    with pytest.raises(ParameterError, match=r"robot.lock.thumb: is not a joint of the URDF"):
+        read_urdf(path, tip_link="tool", lock={"thumb": 0.1})
+    with pytest.raises(ParameterError, match=r"robot.lock.elbow: is a joint that moves"):
+        read_urdf(path, tip_link="tool", lock={"elbow": 0.1})
+    with pytest.raises(ParameterError, match=r"robot.joints: must lie on one path from the "
+                       r"base.*not a chain"):
+        read_urdf(path, joints=["finger_a_joint", "finger_b_joint"])
+    with pytest.raises(ParameterError, match=r"robot.joints: is not a joint of the URDF"):
+        read_urdf(path, joints=["shoulder", "wrist"])
+    three = ["shoulder", "elbow", "finger_a_joint"]
+    with pytest.raises(ParameterError, match=r"joint 'finger_b_joint' mimics "
+                       r"'finger_a_joint', which moves: lock both or move both"):
+        read_urdf(path, joints=three)
+    desc = read_urdf(path, joints=three, lock={"finger_b_joint": 0.1})
+    assert desc.joint_names == tuple(three) and "locked 'finger_b_joint' at 0.1" in desc.notes
+    assert desc.velocity == (5.0, float("inf"), 1.0) and desc.effort[2] == 1.0
+
+
+def test_a_long_chain_has_no_joint_cap(tmp_path):
+    """Ten revolute joints load and give a symmetric positive-definite mass matrix."""
+    n = 10
+    links = "".join(f'<link name="l{i}"><inertial><origin xyz="0.05 0 0"/><mass value="0.5"/>'
+                    f'<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/>'
+                    f'</inertial></link>' for i in range(1, n + 1))
+    joints = "".join(f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/>'
+                     f'<child link="l{i}"/><origin xyz="0.1 0 0" rpy="{0.3 * i} 0 0"/>'
+                     f'<axis xyz="0 {i % 2} {1 - i % 2}"/>'
+                     f'<limit lower="-2" upper="2" effort="5" velocity="2"/></joint>'
+                     for i in range(1, n + 1))
+    desc = read_urdf(_write(tmp_path, f'<robot name="long"><link name="l0"/>{links}{joints}'
+                                      '</robot>'))
+    assert desc.n == n
+    M = arms.Arm(desc).mass_matrix(_states(n, 5)[0])
+    np.testing.assert_allclose(M, np.swapaxes(M, 1, 2), atol=1e-15)
+    assert np.linalg.eigvalsh(M).min() > 0
+
+
+def test_arm_show_prints_the_chain_and_draws_it(tmp_path, capsys):
+    from ltsmc.cli import main
+    path = _write(tmp_path, GRIPPER)
+    png = tmp_path / "chain.png"
+    assert main(["arm", "show", str(path), "--tip-link", "tool", "--lock",
+                 "finger_a_joint=0.4", "--out", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "| 1 | shoulder | 1 | -3 … 3 | 10 | 5 |" in out
+    assert "| 2 | elbow | 1.8 |" in out                   # link 2 + tool + fingers
+    assert "- locked 'finger_b_joint' at -0.4" in out and "- frame 'sensor' (no mass)" in out
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert main(["arm", "show", str(path), "--lock", "finger_a_joint"]) == 2
+    assert main(["arm", "show", "puma560", "--no-figure"]) == 2
+    assert "explicit PUMA model has no link chain" in capsys.readouterr().err

@@ -82,6 +82,30 @@ def _shipped_files() -> dict[str, Any]:
             if p.name.endswith(".toml")}
 
 
+def _cmd_arm(args: argparse.Namespace) -> int:
+    from .arms import Arm, load
+    from .arms.show import chain_figure, chain_table
+    lock = {}
+    for item in args.lock or []:
+        name, sep, value = item.partition("=")
+        try:
+            lock[name] = float(value)
+        except ValueError:
+            raise ParameterError("--lock", "must be NAME=POSITION (a number)", item) from None
+        if not sep:
+            raise ParameterError("--lock", "must be NAME=POSITION", item)
+    arm = load(args.arm, args.base_link, args.tip_link, lock=lock or None,
+               joints=args.joints.split(",") if args.joints else None)
+    if not isinstance(arm, Arm):
+        raise ParameterError("arm", "the paper's explicit PUMA model has no link chain to "
+                             "show (puma560-6 is its link-level arm)", args.arm)
+    print(chain_table(arm), end="")
+    if not args.no_figure:
+        out = args.out or f"{arm.description.name}-chain.png"
+        print(f"drew {chain_figure(arm, out)}")
+    return 0
+
+
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     files = _shipped_files()
     if args.action == "list":
@@ -177,8 +201,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ltsmc",
-        description="Simulate, compare and tune sliding-mode controllers on the PUMA 560 "
-                    "(joints 1-3): reproduce the LTSMC paper, run scenarios, benchmark.")
+        description="Simulate, compare and tune sliding-mode controllers on robot arms: "
+                    "reproduce the LTSMC paper (PUMA 560, joints 1-3), run scenarios on any "
+                    "serial arm or URDF, study, tune, benchmark.")
     p.add_argument("--version", action="version", version=f"ltsmc {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
@@ -211,6 +236,22 @@ def build_parser() -> argparse.ArgumentParser:
                          "(default: q)")
     pl.add_argument("--title", help="figure title")
     pl.set_defaults(func=_cmd_plot)
+
+    am = sub.add_parser("arm", help="show an arm's chain: joints, masses, limits, a drawing",
+                        description="Print the moving chain of an arm (a shipped name, an "
+                                    "arm .toml or a URDF file): each joint's mass moved, "
+                                    "range, effort and velocity limits, what was locked or "
+                                    "is only a frame; and draw it at q = 0 (a PNG).")
+    am.add_argument("action", choices=("show",))
+    am.add_argument("arm", help="shipped arm name, arm .toml or .urdf file")
+    am.add_argument("--tip-link", help="URDF: the link the chain ends at")
+    am.add_argument("--base-link", help="URDF: the link the chain starts at")
+    am.add_argument("--joints", help="URDF: the moving joints, comma-separated (others locked)")
+    am.add_argument("--lock", action="append", metavar="NAME=POSITION",
+                    help="URDF: lock a joint at a position (repeatable; default neutral)")
+    am.add_argument("--out", help="PNG of the chain (default: <name>-chain.png)")
+    am.add_argument("--no-figure", action="store_true", help="only print the table")
+    am.set_defaults(func=_cmd_arm)
 
     s = sub.add_parser("scenarios", help="list or show the shipped scenarios")
     s.add_argument("action", choices=("list", "show"))

@@ -142,8 +142,8 @@ def _per_joint(ref, key: str, attr: str, check=None, n: int = 3) -> tuple[float,
 
 
 def _joints(n: object) -> int:
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 7:
-        raise ParameterError("reference.joints", "must be an integer in 1..7", n)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not n >= 1:
+        raise ParameterError("joints", "must be an integer >= 1", n)
     return int(n)
 
 

@@ -28,6 +28,7 @@ Arm file format (SI units: m, rad, kg, kg m^2, N m s/rad, N m)::
     qlim = [-3.14, 3.14]             # joint range, rad
     effort = 87.0                    # the drive's peak joint torque, N m (> 0; default:
                                      # none).  ``[actuator] torque_limit = "arm"`` uses it
+    velocity = 2.175                 # the joint's speed limit, rad/s (> 0; default: none)
 """
 
 from __future__ import annotations
@@ -44,9 +45,8 @@ from .._validation import ParameterError, read_toml
 from . import _rbd as R
 from ._fixed import dot
 
-__all__ = ["Link", "ArmDescription", "read_arm_file", "MAX_JOINTS"]
+__all__ = ["Link", "ArmDescription", "read_arm_file"]
 
-MAX_JOINTS = 7
 CONVENTIONS = ("standard", "modified", "urdf")
 
 
@@ -85,6 +85,7 @@ class Link:
     coulomb: float = 0.0
     qlim: tuple[float, float] = (-math.pi, math.pi)
     effort: float = math.inf                   # peak joint torque of the drive, N m
+    velocity: float = math.inf                 # the joint's speed limit, rad/s
     origin: tuple[float, ...] = (0.0,) * 6     # URDF chains: joint origin xyz, rpy
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)   # URDF chains: joint axis
 
@@ -110,6 +111,10 @@ class Link:
         if isinstance(e, bool) or not isinstance(e, (int, float)) or not e > 0:
             raise ParameterError(f"{w}.effort", "must be a number > 0 (N m)", e)
         object.__setattr__(self, "effort", float(e))
+        v = self.velocity
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+            raise ParameterError(f"{w}.velocity", "must be a number > 0 (rad/s)", v)
+        object.__setattr__(self, "velocity", float(v))
         if np.linalg.eigvalsh(self.inertia_matrix()).min() < -1e-12 * max(
                 1.0, max(abs(x) for x in self.inertia)):
             raise ParameterError(f"{w}.inertia", "must be a positive semi-definite tensor "
@@ -122,7 +127,8 @@ class Link:
 
 @dataclass(frozen=True)
 class ArmDescription:
-    """A serial arm of ``n`` revolute joints (1 <= n <= 7)."""
+    """A serial arm of ``n >= 1`` revolute joints.  ``notes``: what its reader did beyond
+    the moving chain (joints locked, links that are only frames), for ``ltsmc arm show``."""
 
     name: str
     links: tuple[Link, ...]
@@ -131,11 +137,11 @@ class ArmDescription:
     coulomb_velocity: float = 0.01
     source: str = ""
     defaults: dict[str, dict[str, Any]] = field(default_factory=dict, compare=False)
+    notes: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
-        if not 1 <= len(self.links) <= MAX_JOINTS:
-            raise ParameterError("link", f"an arm has 1 to {MAX_JOINTS} joints",
-                                 len(self.links))
+        if len(self.links) < 1:
+            raise ParameterError("link", "an arm has at least one joint", len(self.links))
         if self.convention not in CONVENTIONS:
             raise ParameterError("convention", 'must be "standard", "modified" or "urdf"',
                                  self.convention)
@@ -165,6 +171,11 @@ class ArmDescription:
     def effort(self) -> tuple[float, ...]:
         """The drives' peak joint torques, N m (``inf`` where the file gives none)."""
         return tuple(ln.effort for ln in self.links)
+
+    @property
+    def velocity(self) -> tuple[float, ...]:
+        """The joints' speed limits, rad/s (``inf`` where the file gives none)."""
+        return tuple(ln.velocity for ln in self.links)
 
     @property
     def has_friction(self) -> bool:
@@ -226,7 +237,7 @@ def combine_inertia(parts: list[tuple[float, NDArray, NDArray]]
 
 _LINK_KEYS = {"name", "a", "alpha", "d", "offset", "mass", "com", "inertia", "armature",
               "motor_inertia", "gear_ratio", "viscous", "coulomb", "qlim",
-              "effort"}
+              "effort", "velocity"}
 _ARM_KEYS = {"name", "source", "convention", "gravity", "coulomb_velocity", "link", "defaults"}
 
 

@@ -1,15 +1,26 @@
-"""Serial chains from URDF files, parsed by yourdfpy (the optional extra ``ltsmc[urdf]``).
+"""Serial chains from URDF files as robots ship them, parsed by yourdfpy (the optional
+extra ``ltsmc[urdf]``).
 
-Why yourdfpy: it is maintained, parses URDF into plain dataclasses (joint origins and
-axes, inertial origin, mass and tensor) without needing ROS, and can skip loading meshes.
-ltsmc only reads those fields; it never parses XML itself.
+Why yourdfpy: it is maintained, parses URDF into plain dataclasses (joint origins, axes,
+limits and mimics, inertial origin, mass and tensor) without needing ROS, and can skip
+loading meshes.  ltsmc only reads those fields; it never parses XML itself.
 
-The chain runs from ``base_link`` (default: the root) to ``tip_link`` (default: the one
-leaf; a branching tree needs ``tip_link``).  Revolute and continuous joints move; a fixed
-joint's child is folded rigidly into the moving link before it.  Errors name the link or
-joint: a moving link without ``<inertial>``, a non-positive mass, an inertia tensor that
-is not positive definite, an unsupported joint type (prismatic, floating, planar) or a
-branching chain without ``tip_link``.
+What moves: the revolute and continuous joints of the chain from ``base_link`` (default:
+the root) to ``tip_link`` (default: the one leaf; a branching tree needs ``tip_link``, and
+the error lists the leaves it could end at), or exactly the joints named in ``joints``
+(they must lie on one path).  Everything else is *locked*, as Pinocchio's reduced model
+does: every other joint of the tree (a gripper's fingers, a second arm, the joints past the
+tip) is held at its neutral position (0, or the position ``lock = {name = value}`` gives; a
+mimic joint follows its leader), and the bodies behind it are attached rigidly to the
+moving link they hang from.  Massless, inertia-free links (``tool0``, ``panda_link8``,
+frames of sensors) are frames: they carry no body.  Moving joints are limited by
+``<limit>``: ``effort`` becomes the drive's torque limit, ``velocity`` the joint's speed
+limit (both shown by ``ltsmc arm show``).
+
+Errors name the link, joint or key: a moving link with no mass anywhere on it, a link
+with a mass but no inertia tensor or a non-positive mass, an inertia tensor with a
+negative eigenvalue, a prismatic or floating joint that should move, a ``lock`` or
+``joints`` name the file does not have, a joint list that is not a chain.
 """
 
 from __future__ import annotations
@@ -25,6 +36,7 @@ from .description import ArmDescription, Link, combine_inertia
 __all__ = ["read_urdf"]
 
 MOVING = ("revolute", "continuous")
+LOCKABLE = ("revolute", "continuous", "prismatic", "fixed")
 
 
 def _rpy(R: np.ndarray) -> tuple[float, float, float]:
@@ -39,71 +51,143 @@ def _rpy(R: np.ndarray) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
-def _inertial(link, where: str, required: bool):
-    """``(mass, com, inertia about the com)`` in the link frame, validated."""
+def _body(link, where: str):
+    """``(mass, com, inertia about the com)`` in the link frame, validated; None for a
+    frame (no ``<inertial>``, or zero mass and zero inertia)."""
     inert = link.inertial
     if inert is None or inert.mass is None:
-        if required:
-            raise ParameterError(where, f"link {link.name!r} has no <inertial> (mass and "
-                                 "inertia are needed to simulate it)", show_value=False)
         return None
     m = float(inert.mass)
-    if not m > 0:
-        raise ParameterError(where, f"link {link.name!r} has a non-positive mass", m)
-    T = np.eye(4) if inert.origin is None else np.asarray(inert.origin, dtype=float)
     Ic = np.zeros((3, 3)) if inert.inertia is None else np.asarray(inert.inertia, dtype=float)
     Ic = 0.5 * (Ic + Ic.T)
-    if np.linalg.eigvalsh(Ic).min() <= 0:
+    if m == 0.0 and not Ic.any():
+        return None                                 # a frame: no body
+    if not m > 0:
+        raise ParameterError(where, f"link {link.name!r} has a non-positive mass", m)
+    scale = max(1.0, float(np.abs(Ic).max()))
+    if np.linalg.eigvalsh(Ic).min() < -1e-12 * scale:
         raise ParameterError(where, f"link {link.name!r} has an inertia tensor that is not "
-                             "positive definite", np.round(Ic, 6).tolist())
-    R = T[:3, :3]
-    return m, T[:3, 3].copy(), rotate_inertia(R, Ic)
-
-
-def _chain(robot, base: str | None, tip: str | None, where: str) -> list:
-    """The joints from ``base`` to ``tip``, in order."""
-    by_child = {j.child: j for j in robot.joints}
-    children: dict[str, list] = {}
-    for j in robot.joints:
-        children.setdefault(j.parent, []).append(j)
-    names = {ln.name for ln in robot.links}
-    roots = [n for n in names if n not in by_child]
-    for key, value in (("base_link", base), ("tip_link", tip)):
-        if value is not None and value not in names:
-            raise ParameterError(f"{where}.{key}", "is not a link of the URDF", value)
-    if base is None:
-        if len(roots) != 1:
-            raise ParameterError(f"{where}.base_link", "is needed: the URDF has several "
-                                 "roots", sorted(roots))
-        base = roots[0]
-    if tip is None:
-        path, link = [], base
-        while link in children:
-            kids = children[link]
-            if len(kids) > 1:
-                raise ParameterError(f"{where}.tip_link", f"is needed: link {link!r} "
-                                     "branches into " + ", ".join(repr(j.child) for j in kids),
-                                     show_value=False)
-            path.append(kids[0])
-            link = kids[0].child
-        return path
-    path, link = [], tip
-    while link != base:
-        if link not in by_child:
-            raise ParameterError(f"{where}.tip_link", f"is not below base_link {base!r}", tip)
-        path.append(by_child[link])
-        link = by_child[link].parent
-    return path[::-1]
+                             "positive semi-definite", np.round(Ic, 6).tolist())
+    T = np.eye(4) if inert.origin is None else np.asarray(inert.origin, dtype=float)
+    return m, T[:3, 3].copy(), rotate_inertia(T[:3, :3], Ic)
 
 
 def _origin(joint) -> np.ndarray:
     return np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
 
 
+def _motion(joint, q: float) -> np.ndarray:
+    """The joint's own motion at position ``q`` (after its origin)."""
+    T = np.eye(4)
+    if q == 0.0 or joint.type == "fixed":
+        return T
+    u = np.array([0.0, 0.0, 1.0] if joint.axis is None else joint.axis, dtype=float)
+    u /= np.linalg.norm(u)
+    if joint.type == "prismatic":
+        T[:3, 3] = q * u
+        return T
+    K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+    T[:3, :3] = np.eye(3) + np.sin(q) * K + (1.0 - np.cos(q)) * matmul(K, K)
+    return T
+
+
+def _leaves(children: dict, start: str) -> list[str]:
+    out, todo = [], [start]
+    while todo:
+        link = todo.pop()
+        kids = children.get(link, [])
+        if not kids:
+            out.append(link)
+        todo.extend(j.child for j in kids)
+    return sorted(out)
+
+
+def _path(by_child: dict, base: str, link: str, where: str, key: str, value) -> list:
+    """The joints from ``base`` down to ``link``."""
+    path = []
+    while link != base:
+        if link not in by_child:
+            raise ParameterError(f"{where}.{key}", f"is not below base_link {base!r}", value)
+        path.append(by_child[link])
+        link = by_child[link].parent
+    return path[::-1]
+
+
+def _moving_joints(robot, by_child, children, base, tip, joints, where) -> list:
+    """The joints that move, in order from the base."""
+    by_name = {j.name: j for j in robot.joints}
+    if joints is not None:
+        if not isinstance(joints, (list, tuple)) or not joints:
+            raise ParameterError(f"{where}.joints", "must be a non-empty list of joint names",
+                                 joints)
+        for name in joints:
+            if name not in by_name:
+                raise ParameterError(f"{where}.joints", "is not a joint of the URDF", name)
+        last = by_name[joints[-1]].child
+        chain = _path(by_child, base, last, where, "joints", list(joints))
+        names = [j.name for j in chain]
+        if [n for n in names if n in joints] != list(joints):
+            raise ParameterError(f"{where}.joints", "must lie on one path from the base, in "
+                                 "order from the base: the list is not a chain", list(joints))
+        return [by_name[n] for n in joints]
+    if tip is None:
+        link = base
+        while link in children:
+            kids = children[link]
+            if len(kids) > 1:
+                raise ParameterError(
+                    f"{where}.tip_link", f"is needed: link {link!r} branches into "
+                    + ", ".join(repr(j.child) for j in kids) + "; the chain could end at "
+                    + ", ".join(repr(x) for x in _leaves(children, link)), show_value=False)
+            link = kids[0].child
+        tip = link
+    return [j for j in _path(by_child, base, tip, where, "tip_link", tip) if j.type != "fixed"]
+
+
+def _lock_positions(robot, lock: dict, moving: set, where: str) -> dict[str, float]:
+    """Each locked joint's position: ``lock``'s, else its neutral (0, clipped into its
+    limits); a mimic joint follows its leader."""
+    by_name = {j.name: j for j in robot.joints}
+    for name, value in lock.items():
+        if name not in by_name:
+            raise ParameterError(f"{where}.lock.{name}", "is not a joint of the URDF",
+                                 show_value=False)
+        if name in moving:
+            raise ParameterError(f"{where}.lock.{name}", "is a joint that moves (leave it out "
+                                 "of joints / the chain to lock it)", show_value=False)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not np.isfinite(value):
+            raise ParameterError(f"{where}.lock.{name}", "must be a finite number", value)
+    pos = {}
+    for j in robot.joints:
+        if j.name in moving or j.type == "fixed":
+            continue
+        if j.type not in LOCKABLE:
+            raise ParameterError(where, f"joint {j.name!r} is {j.type!r}: it can be neither "
+                                 "moved nor locked", show_value=False)
+        q = float(lock.get(j.name, 0.0))
+        if j.name not in lock and j.limit is not None and j.limit.lower is not None \
+                and j.limit.upper is not None and j.type != "continuous":
+            q = float(np.clip(q, j.limit.lower, j.limit.upper))
+        pos[j.name] = q
+    for j in robot.joints:                 # mimics follow their (locked) leaders
+        if j.mimic is not None and j.name in pos and j.name not in lock:
+            if j.mimic.joint in moving:
+                raise ParameterError(where, f"joint {j.name!r} mimics {j.mimic.joint!r}, which "
+                                     "moves: lock both or move both", show_value=False)
+            lead = pos.get(j.mimic.joint, 0.0)
+            pos[j.name] = (1.0 if j.mimic.multiplier is None else j.mimic.multiplier) * lead \
+                + (0.0 if j.mimic.offset is None else j.mimic.offset)
+    return pos
+
+
 def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | None = None,
-              where: str = "robot") -> ArmDescription:
-    """The serial chain of a URDF file as an :class:`ArmDescription` (``convention =
-    "urdf"``); errors are :class:`ParameterError` naming the key, link or joint."""
+              where: str = "robot", lock: dict | None = None,
+              joints: list[str] | None = None) -> ArmDescription:
+    """The moving chain of a URDF file as an :class:`ArmDescription` (``convention =
+    "urdf"``), every other joint locked and its bodies attached (module docstring);
+    errors are :class:`ParameterError` naming the key, link or joint.  The description's
+    ``notes`` say what was locked or treated as a frame."""
     try:
         import yourdfpy
     except ImportError:
@@ -121,44 +205,77 @@ def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | No
                              show_value=False) from None
     robot = urdf.robot
     links = {ln.name: ln for ln in robot.links}
-    joints = _chain(robot, base_link, tip_link, where)
-    # walk the chain: accumulate fixed transforms; fold fixed children into the moving link
-    out: list[dict] = []
-    pending = np.eye(4)      # transform from the last moving link frame (or base) so far
-    for j in joints:
-        T = matmul(pending, _origin(j))
-        child = links[j.child]
-        if j.type in MOVING:
-            axis = (0.0, 0.0, 1.0) if j.axis is None else tuple(float(a) for a in j.axis)
-            inert = _inertial(child, where, required=True)
-            lo, hi = (-np.pi, np.pi)
-            if j.type == "revolute" and j.limit is not None and j.limit.lower is not None:
-                lo, hi = float(j.limit.lower), float(j.limit.upper)
-            effort = float("inf")     # URDF <limit effort>: the joint's peak torque, N m
-            if j.limit is not None and j.limit.effort is not None and j.limit.effort > 0:
-                effort = float(j.limit.effort)
-            out.append({"name": j.name, "origin": (*T[:3, 3], *_rpy(T[:3, :3])),
-                        "axis": axis, "parts": [inert], "qlim": (lo, hi), "effort": effort})
-            pending = np.eye(4)
-        elif j.type == "fixed":
-            pending = T
-            inert = _inertial(child, where, required=False)
-            if inert is not None and out:
-                m, c, ic = inert
-                R, p = T[:3, :3], T[:3, 3]
-                out[-1]["parts"].append((m, matvec(R, c) + p, rotate_inertia(R, ic)))
-        else:
-            raise ParameterError(where, f"joint {j.name!r} is {j.type!r}: only revolute, "
-                                 "continuous and fixed joints are supported",
+    by_child = {j.child: j for j in robot.joints}
+    children: dict[str, list] = {}
+    for j in robot.joints:
+        children.setdefault(j.parent, []).append(j)
+    roots = sorted(n for n in links if n not in by_child)
+    for key, value in (("base_link", base_link), ("tip_link", tip_link)):
+        if value is not None and value not in links:
+            raise ParameterError(f"{where}.{key}", "is not a link of the URDF", value)
+    base = base_link
+    if base is None:
+        if len(roots) != 1:
+            raise ParameterError(f"{where}.base_link", "is needed: the URDF has several "
+                                 "roots", roots)
+        base = roots[0]
+    chain = _moving_joints(robot, by_child, children, base, tip_link, joints, where)
+    for j in chain:
+        if j.type not in MOVING:
+            raise ParameterError(where, f"joint {j.name!r} is {j.type!r}: only revolute and "
+                                 "continuous joints move (lock it: leave it out of the chain)",
                                  show_value=False)
-    if not out:
-        raise ParameterError(where, "the chain has no revolute joint", show_value=False)
+    moving = {j.name for j in chain}
+    pos = _lock_positions(robot, dict(lock or {}), moving, where)
+    # every link below the base: its owner (the last moving joint above it) and its pose in
+    # the owner's frame (or in the base's, before the first moving joint)
+    owner = {base: None}
+    pose = {base: np.eye(4)}
+    joint_origin = {}           # a moving joint's frame in the previous moving link's frame
+    order = [base]
+    for link in order:
+        for j in children.get(link, []):
+            if j.name in moving:
+                owner[j.child], pose[j.child] = j.name, np.eye(4)
+                joint_origin[j.name] = matmul(pose[link], _origin(j))
+            else:
+                owner[j.child] = owner[link]
+                pose[j.child] = matmul(pose[link], matmul(_origin(j),
+                                                          _motion(j, pos.get(j.name, 0.0))))
+            order.append(j.child)
+    parts: dict[str, list] = {j.name: [] for j in chain}
+    notes: list[str] = []
+    for link in order[1:]:
+        body = _body(links[link], where)
+        if body is None:
+            if owner[link] is not None:
+                notes.append(f"frame {link!r} (no mass)")
+            continue
+        if owner[link] is None:
+            continue                                  # carried by the fixed base
+        m, c, ic = body
+        T = pose[link]
+        parts[owner[link]].append((m, matvec(T[:3, :3], c) + T[:3, 3],
+                                   rotate_inertia(T[:3, :3], ic)))
+    for name, q in pos.items():
+        notes.append(f"locked {name!r} at {q:g}")
     built = []
-    for d in out:
-        m, com, ic = combine_inertia(d["parts"])
-        built.append(Link(name=d["name"], mass=m, com=tuple(com),
+    for j in chain:
+        if not parts[j.name]:
+            raise ParameterError(where, f"link {j.child!r} moves (joint {j.name!r}) but has "
+                                 "no mass, nor has anything attached to it", show_value=False)
+        m, com, ic = combine_inertia(parts[j.name])
+        axis = (0.0, 0.0, 1.0) if j.axis is None else tuple(float(a) for a in j.axis)
+        lo, hi = (-np.pi, np.pi)
+        if j.type == "revolute" and j.limit is not None and j.limit.lower is not None:
+            lo, hi = float(j.limit.lower), float(j.limit.upper)
+        lim = j.limit
+        effort = float(lim.effort) if lim is not None and lim.effort else float("inf")
+        velocity = float(lim.velocity) if lim is not None and lim.velocity else float("inf")
+        T = joint_origin[j.name]
+        built.append(Link(name=j.name, mass=m, com=tuple(com),
                           inertia=(ic[0, 0], ic[1, 1], ic[2, 2], ic[0, 1], ic[1, 2], ic[0, 2]),
-                          qlim=d["qlim"], effort=d["effort"], origin=d["origin"],
-                          axis=d["axis"]))
+                          qlim=(lo, hi), effort=effort, velocity=velocity,
+                          origin=(*T[:3, 3], *_rpy(T[:3, :3])), axis=axis))
     return ArmDescription(name=robot.name or path.stem, links=tuple(built), convention="urdf",
-                          source=f"URDF {path.name}")
+                          source=f"URDF {path.name}", notes=tuple(notes))

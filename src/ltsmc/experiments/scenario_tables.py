@@ -61,7 +61,12 @@ def _constants(section: str, table: dict) -> tuple[Puma560Constants, dict]:
     _check_keys(section, table, {"model", "constants", "overrides"} if section == "robot"
                 else {"constants", "overrides"})
     if section == "robot":
-        choice("robot.model", table.get("model", "puma560"), ("puma560",))
+        model = table.get("model", "puma560")
+        if model != "puma560":
+            raise ParameterError("robot.model", 'must be "puma560" (the paper\'s explicit '
+                                 'model); for another arm give robot.arm (e.g. arm = '
+                                 f'"{model if isinstance(model, str) else "panda"}") or '
+                                 'robot.urdf', model)
     name = table.get("constants", "published")
     try:
         base = Puma560Constants.named(name)
@@ -145,12 +150,20 @@ def _arm(t: dict, base_dir: str | None = None):
     from ..arms import Arm, load
     from ..arms.urdf import read_urdf
     if "urdf" in t:
-        _check_keys("robot", t, {"urdf", "base_link", "tip_link"})
+        _check_keys("robot", t, {"urdf", "base_link", "tip_link", "lock", "joints"})
         path = Path(t["urdf"])
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
-        arm = Arm(read_urdf(path, t.get("base_link"), t.get("tip_link")))
-        return arm, {k: t[k] for k in ("urdf", "base_link", "tip_link") if k in t}
+        lock = t.get("lock", {})
+        if not isinstance(lock, dict):
+            raise ParameterError("robot.lock", "must be a table of joint = position", lock)
+        arm = Arm(read_urdf(path, t.get("base_link"), t.get("tip_link"), lock=lock,
+                            joints=t.get("joints")))
+        # the path is stored resolved, so a written scenario runs from wherever it lies
+        resolved = {"urdf": str(path.resolve())}
+        resolved.update({k: t[k] for k in ("base_link", "tip_link", "lock", "joints")
+                         if k in t})
+        return arm, resolved
     _check_keys("robot", t, {"arm"})
     ref = t["arm"]
     if isinstance(ref, str) and ref.endswith(".toml") and base_dir is not None \

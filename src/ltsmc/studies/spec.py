@@ -33,6 +33,7 @@ from typing import Any
 from .._validation import ParameterError, positive_int, read_toml
 from ..experiments.scenario import (Scenario, load_scenario, parse_scenario,
                                     resolve_scenario_arg)
+from .store import STORED_JOINTS
 
 __all__ = ["Study", "Cell", "load_study", "parse_study", "shipped_studies", "resolve_study_arg"]
 
@@ -137,6 +138,11 @@ def parse_study(data: dict[str, Any], base_dir: Path | None = None) -> Study:
             raise err.prefixed("base") from None
     else:
         raise ParameterError("base", "must name a scenario (shipped name or .toml path)", base)
+    n = getattr(base_sc.controller.model, "n", 3)
+    if n > STORED_JOINTS:
+        raise ParameterError("base", f"a study stores up to {STORED_JOINTS} joints per run "
+                             f"(its SQLite columns); this arm has {n}: run it with `ltsmc run` "
+                             "or tune it", base)
     seeds = positive_int("seeds", data.get("seeds", 10))
     seed = positive_int("seed", data.get("seed", base_sc.simulation.seed), minimum=0)
     chunk = positive_int("chunk", data.get("chunk", 25))

@@ -16,10 +16,12 @@ from typing import Any, Iterable
 from .._validation import ParameterError
 from ..metrics import METRIC_FIELDS
 
-__all__ = ["Store", "METRIC_COLUMNS"]
+__all__ = ["Store", "METRIC_COLUMNS", "STORED_JOINTS"]
 
-#: one column per metric and joint, for arms of up to MAX_JOINTS joints (unused ones NULL)
-METRIC_COLUMNS = tuple(f"{m}_j{j}" for m in METRIC_FIELDS for j in range(1, 8))
+#: joints per run a study stores (its SQLite columns: one per metric and joint, unused ones
+#: NULL); a study of a longer chain is refused when it is read
+STORED_JOINTS = 7
+METRIC_COLUMNS = tuple(f"{m}_j{j}" for m in METRIC_FIELDS for j in range(1, STORED_JOINTS + 1))
 _BASE_COLUMNS = ("study", "cell", "params", "run", "seed", "status", "error", "wall_s")
 
 
