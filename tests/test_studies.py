@@ -319,3 +319,22 @@ def test_resume_refuses_results_of_other_code(tmp_path):
         store.bind("x", "d1", {}, resume=True, code="0.1.0+bbbb")
     store.bind("x", "d1", {}, resume=True, code="0.1.0+aaaa")
     assert code_version().startswith("0.") and "+" in code_version()
+
+
+def test_a_law_of_your_own_runs_in_a_study_with_two_workers(tmp_path):
+    """The law module lies beside the scenario file, not on the workers' path: the study's
+    table carries the module's resolved file, so spawned workers import it and every run
+    is stored (before: 400 failed runs and BrokenProcessPool)."""
+    import shutil
+    ex_dir = Path(__file__).resolve().parents[1] / "examples" / "own_law"
+    shutil.copy(ex_dir / "integral_smc.py", tmp_path)
+    shutil.copy(ex_dir / "scenario.toml", tmp_path / "own.toml")
+    (tmp_path / "study.toml").write_text(
+        'name = "own"\nbase = "own.toml"\nseeds = 4\nchunk = 2\n[set]\n'
+        '"simulation.duration" = 1.0\n[grid]\n"controller.K" = [5.0, 10.0]\n')
+    rep = run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True)
+    assert rep["runs_stored"] == 8
+    rows = _results(tmp_path / "out")
+    assert len(rows) == 8 and {r[4] for r in rows} == {"ok"}
+    one = run_study(str(tmp_path / "study.toml"), tmp_path / "one", workers=1, quiet=True)
+    assert one["runs_stored"] == 8 and _results(tmp_path / "one") == rows

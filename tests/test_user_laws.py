@@ -77,7 +77,9 @@ def test_a_law_numba_cannot_compile_fails_with_one_line():
 def test_scenario_names_the_law_module_class_and_the_cli_runs_it(tmp_path):
     sc = load_scenario(EXAMPLE / "scenario.toml")
     assert type(sc.controller).__name__ == "IntegralSMC"
-    assert sc.resolved["controller"]["type"] == "integral_smc:IntegralSMC"
+    # stored resolved: the module's file, so that the written scenario runs from anywhere
+    law_file = (EXAMPLE / "integral_smc.py").resolve()
+    assert sc.resolved["controller"]["type"] == f"{law_file}:IntegralSMC"
     res = subprocess.run([sys.executable, "-m", "ltsmc.cli", "run",
                           "examples/own_law/scenario.toml", "--out", str(tmp_path / "o"),
                           "--no-figure"], cwd=ROOT, capture_output=True, text=True)

@@ -32,7 +32,7 @@ from numba.extending import register_jitable
 
 from . import engine
 from . import metrics_loop as ML
-from ._kernelcache import compile_lock, kernel_cache, source_digest
+from ._kernelcache import cache_base, compile_lock, kernel_cache, source_digest
 from .arms import _rbd as R
 from .providers import _rk4, _rk4_explicit, _rk4_rigid
 from .controllers import interface as li
@@ -324,12 +324,28 @@ def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
     return _kernels[key]
 
 
-def _compile(kernel, folder, sig, options: tuple = _LLVM_OPTIONS) -> None:
+def _announce(folder, what: str) -> None:
+    """On a terminal, say that a kernel compiles (tens of seconds, once: it is cached)
+    when its cache folder holds no compiled kernel yet."""
+    import sys
+    if not what or not sys.stderr.isatty():
+        return
+    path = None if folder is None else Path(cache_base()) / folder
+    if path is not None and path.is_dir() and any(path.glob("*.nbi")):
+        return                                   # in the disk cache: it only loads
+    where = "not cached" if path is None else f"cached in {path}"
+    print(f"ltsmc: compiling {what} (once, {where}; tens of seconds)", file=sys.stderr,
+          flush=True)
+
+
+def _compile(kernel, folder, sig, options: tuple = _LLVM_OPTIONS, what: str = "") -> None:
     """Compile ``kernel`` for ``sig`` (or load it from the disk cache in ``folder``) under
-    the LLVM ``options`` (default :data:`_LLVM_OPTIONS`), every option put back after."""
+    the LLVM ``options`` (default :data:`_LLVM_OPTIONS`), every option put back after;
+    ``what`` names it in the notice a terminal gets when it really compiles."""
     import llvmlite.binding as llvm
     if folder is not None and tuple(sig) in kernel.overloads:
         return                                   # compiled in this process already
+    _announce(folder, what)
     for opt in options:
         llvm.set_option("ltsmc", opt)
     try:
@@ -375,7 +391,8 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     empty = np.empty((0, 0, 0))
     sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0))
     try:
-        _compile(kernel, folder, sig)
+        _compile(kernel, folder, sig, what=f"the kernel of {name or 'the law'} for {int(n)} "
+                 "joints")
     except numba.core.errors.NumbaError as err:
         first = str(err).strip().splitlines()[0][:200]
         raise engine.NotCompiledError(

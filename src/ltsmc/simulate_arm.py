@@ -39,6 +39,26 @@ def arm_of(controller, plant) -> Arm | None:
     return None
 
 
+def _warn_if_the_layer_is_crossed_in_one_sample(controller, q0: np.ndarray, dt: float) -> None:
+    """A torque-unit switching gain on a light joint moves S across the whole boundary
+    layer in one sample (K dt / (M_ii phi) > 2): the torque chatters between +-K although
+    a layer is set.  Warn, naming the joint and the two ways out."""
+    import warnings
+    g = controller.describe()
+    if g.get("gain_units") != "torque" or g.get("switching") not in ("sat", "tanh") \
+            or "K" not in g or "phi" not in g:
+        return
+    M = np.asarray(controller.model.mass_matrix(np.asarray(q0)[None]))[0]
+    ratio = np.asarray(g["K"], dtype=float) * dt / (np.diag(M) * np.asarray(g["phi"], float))
+    bad = np.flatnonzero(ratio > 2.0)
+    if bad.size:
+        j = int(bad[np.argmax(ratio[bad])])
+        warnings.warn(f"joint {j + 1}: K dt / (M_ii phi) = {ratio[j]:.3g} > 2 at the start pose "
+                      f"({bad.size} joint(s)): S crosses the boundary layer in one sample "
+                      "and the torque will chatter; give gain_units = \"acceleration\" or a "
+                      "wider phi", stacklevel=4)
+
+
 def simulate_arm(controller, reference, disturbance, plant, *, duration, control_dt,
                  substeps, batch, seed, runs, uncertainty, record_every, engine_name, q_max,
                  qd_max, info, threads, measurement, want_metrics: bool,
@@ -83,6 +103,10 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         raise ParameterError("friction", "of a generic arm is set in its arm file (viscous, "
                              "coulomb per link)", show_value=False)
     fr = _friction_vector(friction)
+    if reference is None and not explicit:
+        raise ParameterError("reference", f"is needed on the {n}-joint arm {name!r} (the "
+                             "default, the paper's 0 -> 5 rad step, is the PUMA's): give "
+                             "e.g. reference=Step(final=..., joints=n)", show_value=False)
     reference = check_reference(for_joints(reference if reference is not None else Step(), n),
                                 n)
     si = sampled_inputs(reference, disturbance, measurement, n, duration, control_dt, substeps,
@@ -125,6 +149,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                                                    dtype=np.float64)
     q0 = np.ascontiguousarray(np.broadcast_to(start, (n_runs, n)))
     qd0 = np.zeros((n_runs, n))
+    _warn_if_the_layer_is_crossed_in_one_sample(controller, start, float(control_dt))
     if getattr(type(controller), "law_n", None) is None:
         raise ParameterError("controller", f"{type(controller).__qualname__} has no n-joint "
                              "law (law_n); it runs on the PUMA 560 model only",

@@ -145,17 +145,69 @@ def _simulation(t: dict) -> Simulation:
     return Simulation(duration, dt, substeps, batch, seed, record)
 
 
+def _law_file(module: str, base_dir: str | None) -> Path | None:
+    """The file of a law module: ``path/file.py`` as given (relative to the scenario
+    file), or ``module`` as ``module.py`` beside the scenario file; None otherwise."""
+    if module.endswith(".py"):
+        p = Path(module)
+        return p if p.is_absolute() or base_dir is None else Path(base_dir) / p
+    if base_dir is not None and (Path(base_dir) / f"{module}.py").is_file():
+        return Path(base_dir) / f"{module}.py"
+    return None
+
+
+def _import_file(path: Path, kind: str):
+    import hashlib
+    import importlib.util
+    import sys
+    if not path.is_file():
+        raise ParameterError("controller.type", f"no law module file {str(path)!r}", kind)
+    name = f"{path.stem}_{hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:8]}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    try:
+        spec.loader.exec_module(mod)
+    except Exception as err:
+        del sys.modules[name]
+        raise ParameterError("controller.type", f"cannot import {path.name}: "
+                             f"{type(err).__name__}: {err}", kind) from None
+    return mod
+
+
+def resolved_law_type(kind: str, base_dir: str | None) -> str:
+    """``controller.type`` as a written scenario stores it: a law module found beside the
+    scenario file becomes ``"/absolute/path/module.py:ClassName"``, so that the written
+    file (``scenario.resolved.toml``, ``tuned/*.toml``, a study's worker) finds it from
+    anywhere; shipped names, installed modules and entry points stay as they are."""
+    if not isinstance(kind, str) or ":" not in kind:
+        return kind
+    module, _, name = kind.partition(":")
+    path = _law_file(module, base_dir)
+    return kind if path is None else f"{path.resolve()}:{name}"
+
+
 def controller_class(kind: Any, base_dir: str | None = None) -> type[Controller]:
     """The class behind ``controller.type``: a shipped law's name, ``"module:ClassName"``
-    (the module found beside the scenario file, then on ``sys.path``), or the name of an
-    ``ltsmc.controllers`` entry point of an installed package."""
+    (the module found beside the scenario file, then on ``sys.path``),
+    ``"path/module.py:ClassName"`` (a file, relative to the scenario file), or the name of
+    an ``ltsmc.controllers`` entry point of an installed package."""
     import importlib
     import sys
     if isinstance(kind, str) and kind in CONTROLLERS:
         return CONTROLLERS[kind]
     if not isinstance(kind, str) or not kind:
         choice("controller.type", kind, tuple(CONTROLLERS))
-    if ":" in kind:
+    if ":" in kind and kind.partition(":")[0].endswith(".py"):
+        module, _, name = kind.rpartition(":")
+        mod = _import_file(_law_file(module, base_dir), kind)
+        cls = getattr(mod, name, None)
+        if cls is None:
+            raise ParameterError("controller.type", f"{Path(module).name} has no {name!r}",
+                                 kind)
+    elif ":" in kind:
         module, _, name = kind.partition(":")
         added = base_dir is not None and base_dir not in sys.path
         if added:
@@ -206,7 +258,7 @@ def _controller(t: dict, reference: Reference, plant: Any, base_dir: str | None 
     kwargs.update(cls.scenario_fields(reference))
     model = nominal if isinstance(nominal, Arm) else Puma560(nominal)
     ctrl = _build("controller", cls, {**kwargs, "model": model})
-    resolved = {"type": kind, **_dataclass_table(ctrl, hidden)}
+    resolved = {"type": resolved_law_type(kind, base_dir), **_dataclass_table(ctrl, hidden)}
     if model_resolved is not None:
         resolved["model"] = model_resolved
     return ctrl, resolved

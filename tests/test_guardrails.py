@@ -1,0 +1,64 @@
+"""Guardrails a newcomer needed (issue: real robots as they come, item 6): a missing
+reference on an arm, a switching gain too large for its boundary layer, a compile that
+says it is compiling, files written with the usual permissions."""
+
+import io
+import os
+import warnings
+
+import pytest
+
+from ltsmc import arms, simulate
+from ltsmc._validation import ParameterError
+from ltsmc.controllers import SMC
+from ltsmc.references import Step
+
+
+def test_an_arm_without_a_reference_is_an_error_naming_reference():
+    with pytest.raises(ParameterError, match=r"^reference: is needed on the 2-joint arm "
+                       r"'planar-2' \(the default, the paper's 0 -> 5 rad step, is the PUMA's"):
+        simulate(SMC(model=arms.load("planar-2")), duration=0.01)
+
+
+def test_a_layer_crossed_in_one_sample_is_warned_about_with_the_way_out():
+    arm = arms.load("planar-2")
+    ref = Step(final=(0.5, 0.5), time=0.0, joints=2)
+    with pytest.warns(UserWarning, match=r"joint 2: K dt / \(M_ii phi\) = .* > 2 at the start "
+                      r"pose .*gain_units = \"acceleration\" or a wider phi"):
+        simulate(SMC(model=arm, K=100.0, phi=0.01), reference=ref, duration=0.01,
+                 engine_name="reference")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")             # the same law in acceleration units: quiet
+        simulate(SMC(model=arm, K=100.0, phi=0.01, gain_units="acceleration"), reference=ref,
+                 duration=0.01, engine_name="reference")
+
+
+def test_a_compile_is_announced_on_a_terminal_only_when_nothing_is_cached(tmp_path,
+                                                                          monkeypatch):
+    import ltsmc.engine_arm as EA
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    out = Tty()
+    monkeypatch.setattr("sys.stderr", out)
+    EA._announce("arm-loop-0123456789abcdef", "the kernel of SMC.law_n for 2 joints")
+    assert out.getvalue().startswith("ltsmc: compiling the kernel of SMC.law_n for 2 joints "
+                                     "(once, cached in ")
+    (tmp_path / "arm-loop-0123456789abcdef").mkdir()
+    (tmp_path / "arm-loop-0123456789abcdef" / "block_loop-1.py311.nbi").write_bytes(b"")
+    out.truncate(0)
+    out.seek(0)
+    EA._announce("arm-loop-0123456789abcdef", "the kernel")      # cached: it only loads
+    assert out.getvalue() == ""
+    monkeypatch.setattr("sys.stderr", io.StringIO())             # not a terminal: quiet
+    EA._announce("arm-loop-fedcba9876543210", "the kernel")
+
+
+def test_written_files_have_the_mode_open_gives_not_0600(tmp_path):
+    from ltsmc.trajectory import atomic_write_text
+    atomic_write_text(tmp_path / "report.html", "<html></html>")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (tmp_path / "report.html").stat().st_mode & 0o777 == 0o666 & ~mask
