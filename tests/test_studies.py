@@ -253,7 +253,10 @@ def test_interrupt_stops_cleanly_and_says_how_to_resume(tmp_path, sig, workers):
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     db = out / "study.sqlite"
-    deadline = time.time() + 120
+    # wait for stored runs, not for a time: on a loaded machine the workers' first kernel
+    # load (or compile) can take minutes; the deadline only guards against a hang
+    deadline = time.time() + 900
+    n = 0
     while time.time() < deadline and proc.poll() is None:
         try:
             con = sqlite3.connect(db, timeout=0.1)
@@ -265,6 +268,7 @@ def test_interrupt_stops_cleanly_and_says_how_to_resume(tmp_path, sig, workers):
             pass
         time.sleep(0.02)
     assert proc.poll() is None, "the study finished before it could be interrupted"
+    assert n >= 10, "no run was stored within 15 minutes"
     os.killpg(proc.pid, sig)   # the whole process group, as a terminal's Ctrl-C does
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
@@ -338,3 +342,22 @@ def test_a_law_of_your_own_runs_in_a_study_with_two_workers(tmp_path):
     assert len(rows) == 8 and {r[4] for r in rows} == {"ok"}
     one = run_study(str(tmp_path / "study.toml"), tmp_path / "one", workers=1, quiet=True)
     assert one["runs_stored"] == 8 and _results(tmp_path / "one") == rows
+
+
+def test_a_study_of_any_laws_compares_every_pair(tmp_path):
+    """A grid over three laws (none of them LTSMC) gets the paired comparison and the
+    degradation under uncertainty for each of the three pairs (the user had computed
+    them by hand from runs.csv)."""
+    (tmp_path / "s.toml").write_text(
+        'name = "three"\nbase = "paper-smc-noise"\nseeds = 4\nchunk = 4\n[set]\n'
+        '"simulation.duration" = 1.5\n[grid]\n'
+        '"controller.type" = ["smc", "computed-torque", "super-twisting"]\n'
+        '"uncertainty.type" = ["none", "tolerance"]\n')
+    run_study(str(tmp_path / "s.toml"), tmp_path / "out", quiet=True)
+    md = (tmp_path / "out" / "summary.md").read_text()
+    for b, a in (("computed-torque", "SMC"), ("super-twisting", "SMC"),
+                 ("super-twisting", "computed-torque")):
+        assert f"## Paired comparison: {b} − {a} on the same seeds" in md
+        assert f"| uncertainty | joint | {a} degradation | {b} degradation | {b} − {a} | p |" \
+            in md
+        assert f"{b}'s settled RMS error is" in md

@@ -198,11 +198,16 @@ def summarize(data: StudyData, events: list, out: Path) -> Document:
         doc.p(f"**{m}**")
         doc.table(["cell", *[f"joint {j + 1}" for j in range(nj)]], rows_m)
     answers: list[str] = []
-    ctrl_pairs = data.pairs("controller.type", "smc", "ltsmc")
-    if ctrl_pairs:
-        doc.h2("Paired comparison: LTSMC − SMC on the same seeds")
-        doc.p("Mean difference LTSMC − SMC [95 % CI], Wilcoxon signed-rank p, share of runs "
-              "where LTSMC is lower (better for errors and chattering).")
+    laws = list(data.study.grid.get("controller.type", []))
+    law_pairs = [(x, y) for i, x in enumerate(laws) for y in laws[i + 1:]]
+    for la, lb in law_pairs:
+        A, B = _law_label(la), _law_label(lb)
+        ctrl_pairs = data.pairs("controller.type", la, lb)
+        if not ctrl_pairs:
+            continue
+        doc.h2(f"Paired comparison: {B} − {A} on the same seeds")
+        doc.p(f"Mean difference {B} − {A} [95 % CI], Wilcoxon signed-rank p, share of runs "
+              f"where {B} is lower (better for errors and chattering).")
         for a, b in ctrl_pairs:
             rest = {k: v for k, v in study.cells[a].params.items() if k != "controller.type"}
             tbl = []
@@ -212,16 +217,15 @@ def summarize(data: StudyData, events: list, out: Path) -> Document:
                     tbl.append([m, str(j + 1), _dci(d), fmt(d["p_wilcoxon"]),
                                 fmt(d["frac_b_lower"])])
                     if m == "rms_ss":
-                        answers.append(_verdict(rest, j, d))
+                        answers.append(_verdict(rest, j, d, A, B))
             doc.p(f"**{json.dumps(rest) if rest else 'all cells'}**")
-            doc.table(["metric", "joint", "LTSMC − SMC", "p", "LTSMC lower"], tbl)
+            doc.table(["metric", "joint", f"{B} − {A}", "p", f"{B} lower"], tbl)
     unc = data.study.grid.get("uncertainty.type", [])
-    if "none" in unc and len(unc) > 1 and ctrl_pairs:
+    if "none" in unc and len(unc) > 1 and law_pairs:
         doc.h2("Robustness: degradation under plant uncertainty")
         doc.p("Paired change of rms_ss from the nominal plant to the uncertain plant, per "
-              "controller, and the difference of degradations (LTSMC − SMC). A controller is "
-              "more robust if its error grows less.")
-        tbl = []
+              "controller, and the difference of degradations for every pair of laws. A "
+              "controller is more robust if its error grows less.")
         for u in unc:
             if u == "none":
                 continue
@@ -229,19 +233,24 @@ def summarize(data: StudyData, events: list, out: Path) -> Document:
             for a, b in data.pairs("uncertainty.type", "none", u):
                 ctrl = study.cells[a].params.get("controller.type")
                 deg[ctrl] = data.values[b]["rms_ss"] - data.values[a]["rms_ss"]
-            for j in range(nj):
-                row = [u, str(j + 1)]
-                for ctrl in ("smc", "ltsmc"):
-                    row.append(_ci(describe(deg[ctrl][:, j])) if ctrl in deg else "—")
-                if "smc" in deg and "ltsmc" in deg:
-                    d = paired(deg["smc"][:, j], deg["ltsmc"][:, j])
-                    row += [_dci(d), fmt(d["p_wilcoxon"])]
-                    answers.append(f"Under uncertainty '{u}', joint {j + 1}: LTSMC's rms_ss "
-                                   f"degrades {'less' if d['ci_hi'] < 0 else 'more' if d['ci_lo'] > 0 else 'neither more nor less (CI contains 0)'}"
-                                   f" than SMC's (difference {_dci(d)} rad).")
-                tbl.append(row)
-        doc.table(["uncertainty", "joint", "SMC degradation", "LTSMC degradation",
-                   "LTSMC − SMC", "p"], tbl)
+            for la, lb in law_pairs:
+                A, B = _law_label(la), _law_label(lb)
+                tbl = []
+                for j in range(nj):
+                    row = [u, str(j + 1)]
+                    for ctrl in (la, lb):
+                        row.append(_ci(describe(deg[ctrl][:, j])) if ctrl in deg else "—")
+                    if la in deg and lb in deg:
+                        d = paired(deg[la][:, j], deg[lb][:, j])
+                        row += [_dci(d), fmt(d["p_wilcoxon"])]
+                        how = ("less" if d["ci_hi"] < 0 else "more" if d["ci_lo"] > 0
+                               else "neither more nor less (CI contains 0)")
+                        answers.append(f"Under uncertainty '{u}', joint {j + 1}: {B}'s rms_ss "
+                                       f"degrades {how} than {A}'s (difference {_dci(d)} "
+                                       "rad).")
+                    tbl.append(row)
+                doc.table(["uncertainty", "joint", f"{A} degradation", f"{B} degradation",
+                           f"{B} − {A}", "p"], tbl)
     if answers:
         doc.h2("Answer")
         doc.ul(answers)
@@ -257,7 +266,15 @@ def summarize(data: StudyData, events: list, out: Path) -> Document:
     return doc
 
 
-def _verdict(rest: dict, j: int, d: dict) -> str:
+def _law_label(kind: str) -> str:
+    """A law's name in the summary: SMC, LTSMC, a class name for "module:Class", else the
+    type as written."""
+    if ":" in kind:
+        return kind.rpartition(":")[2]
+    return {"smc": "SMC", "ltsmc": "LTSMC"}.get(kind, kind)
+
+
+def _verdict(rest: dict, j: int, d: dict, A: str = "SMC", B: str = "LTSMC") -> str:
     where = ", ".join(f"{k}={v}" for k, v in rest.items()) or "all cells"
     if d["ci_hi"] < 0:
         word = "lower (better)"
@@ -265,6 +282,6 @@ def _verdict(rest: dict, j: int, d: dict) -> str:
         word = "higher (worse)"
     else:
         word = "not different at 95 % (CI contains 0)"
-    return (f"{where}, joint {j + 1}: LTSMC's settled RMS error is {word} than SMC's: "
-            f"{_dci(d)} rad, p = {fmt(d['p_wilcoxon'])}, LTSMC lower in "
+    return (f"{where}, joint {j + 1}: {B}'s settled RMS error is {word} than {A}'s: "
+            f"{_dci(d)} rad, p = {fmt(d['p_wilcoxon'])}, {B} lower in "
             f"{fmt(100 * d['frac_b_lower'])} % of runs.")
