@@ -97,7 +97,7 @@ def test_plant_uncertainty_on_a_generic_arm(planar):
     """Scale multiplies the links' inertias about their COMs and the armatures (gravity
     unchanged); a payload is a point mass at the last link's frame origin, whose gravity
     torque on planar-2 at q = 0 (tip at x = 2 m, gravity along -y) is p g (2, 1) N m; both
-    engines agree with a payload; AKB's tolerance band is refused with one line."""
+    engines agree with a payload; the tolerance draw varies the plant per run."""
     from ltsmc.arms import Arm
     from ltsmc.references import Step
     from ltsmc.uncertainty import Scale, Tolerance, WithPayload
@@ -123,8 +123,12 @@ def test_plant_uncertainty_on_a_generic_arm(planar):
     np.testing.assert_array_equal(a.q, b.q)
     nominal = simulate(SMC(model=planar), **{**kw, "uncertainty": None})
     assert np.abs(a.q - nominal.q).max() > 1e-3
-    with pytest.raises(ParameterError, match="uncertainty: Tolerance is for the PUMA"):
-        simulate(SMC(model=planar), uncertainty=Tolerance(1.0), duration=0.1)
+    # the tolerance draw exists on every arm (tests/test_arm_uncertainty.py): seeded runs
+    # of planar-2 differ
+    drawn = simulate(SMC(model=planar), uncertainty=Tolerance(1.0), duration=0.1, batch=2,
+                     reference=Step(final=(1.0, 0.5), time=0.0, joints=2),
+                     engine_name="reference")
+    assert not np.array_equal(drawn.plant_params[0], drawn.plant_params[1])
 
 
 def test_measurement_noise_on_a_generic_arm(planar):
@@ -169,8 +173,9 @@ def test_scenario_with_an_arm_runs_and_resolves(tmp_path):
     assert noisy.measurement.joints == 2 and noisy.resolved["measurement"]["qd_std"] == \
         [1e-2, 2e-2]
     assert np.isfinite(noisy.run_metrics().rms_full).all()
-    with pytest.raises(ParameterError, match="uncertainty: Tolerance is for the PUMA"):
-        sc.replace({"simulation.duration": 0.5, "uncertainty.type": "tolerance"}).run()
+    toler = sc.replace({"simulation.duration": 0.5, "uncertainty.type": "tolerance",
+                        "simulation.batch": 2})
+    assert toler.run(engine_name="reference").plant_params.shape[0] == 2
 
 
 def test_a_study_runs_on_a_generic_arm(tmp_path):

@@ -6,8 +6,8 @@ On a generic arm (``ltsmc.arms``) those that have a meaning there change its des
 and the armatures (masses, centres of mass and so gravity unchanged; on the PUMA the scaled
 constants also hold the links' parallel-axis terms, which an arm cannot scale without its
 masses), :class:`WithPayload` a point mass at the last link's frame origin.
-:class:`Tolerance` draws within AKB's published ± band of the PUMA's constants and has no
-meaning on another arm."""
+:class:`Tolerance` draws within AKB's published ± band of the PUMA's constants, and on
+another arm each link's mass, inertia and centre of mass within given bounds."""
 
 from __future__ import annotations
 
@@ -45,15 +45,45 @@ class NoUncertainty:
 
 @dataclass(frozen=True)
 class Tolerance:
-    """Each constant drawn uniformly within ``factor`` times AKB's published ± band."""
+    """On the PUMA, each constant drawn uniformly within ``factor`` times AKB's published ±
+    band.  On a generic arm, each link's mass within ``factor × mass`` (relative), its
+    inertia tensor about the centre of mass scaled within ``factor × inertia`` (relative,
+    one factor per link, so it stays positive semi-definite) and each coordinate of its
+    centre of mass within ``factor × com`` metres; drawn per run from the run's own
+    uncertainty stream, link by link (mass, inertia, then com x y z)."""
 
     factor: float = 1.0
+    mass: float = 0.2
+    inertia: float = 0.2
+    com: float = 0.01
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "factor", positive("factor", self.factor))
+        for key, hi in (("mass", 1.0), ("inertia", 1.0), ("com", float("inf"))):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < hi:
+                raise ParameterError(key, f"must be a number in [0, {hi:g})" if hi < 2 else
+                                     "must be a number >= 0 (m)", v)
+            object.__setattr__(self, key, float(v))
+        if self.factor * max(self.mass, self.inertia) >= 1.0:
+            raise ParameterError("factor", "times mass / inertia must stay below 1 (a mass or "
+                                 "inertia drawn to zero or below)", self.factor)
 
     def apply(self, constants: Puma560Constants, rng: np.random.Generator) -> Puma560Constants:
         return constants.draw_within_tolerance(rng, self.factor)
+
+    def apply_arm(self, desc: "ArmDescription", rng: np.random.Generator) -> "ArmDescription":
+        """The arm with every link's mass, inertia and centre of mass drawn (see above)."""
+        f = self.factor
+        links = []
+        for ln in desc.links:
+            u_m, u_i = rng.uniform(-1.0, 1.0, 2)
+            u_c = rng.uniform(-1.0, 1.0, 3)
+            s = 1.0 + f * self.inertia * u_i
+            links.append(replace(ln, mass=ln.mass * (1.0 + f * self.mass * u_m),
+                                 inertia=tuple(s * x for x in ln.inertia),
+                                 com=tuple(c + f * self.com * u for c, u in zip(ln.com, u_c))))
+        return replace(desc, links=tuple(links))
 
 
 @dataclass(frozen=True)

@@ -215,8 +215,9 @@ def _disturbance(t: dict, dt: float) -> tuple[Disturbance, dict]:
 
 def _uncertainty(t: dict) -> tuple[Uncertainty, dict]:
     kind = choice("uncertainty.type", t.get("type", "none"), ("none", "tolerance", "scale"))
-    _check_keys("uncertainty", t, {"type", "factor", "payload"} if kind != "none"
-                else {"type", "payload"})
+    keys = {"none": {"type", "payload"}, "scale": {"type", "factor", "payload"},
+            "tolerance": {"type", "factor", "payload", "mass", "inertia", "com"}}[kind]
+    _check_keys("uncertainty", t, keys)
     payload = finite("uncertainty.payload", t.get("payload", 0.0))
     if payload < 0:
         raise ParameterError("uncertainty.payload", "must be >= 0 (kg at the wrist centre)",
@@ -225,8 +226,11 @@ def _uncertainty(t: dict) -> tuple[Uncertainty, dict]:
         unc, resolved = NoUncertainty(), {"type": "none"}
     else:
         cls = Tolerance if kind == "tolerance" else Scale
-        unc = _build("uncertainty", cls, {"factor": t.get("factor", 1.0)})
+        extra = {k: t[k] for k in ("mass", "inertia", "com") if k in t}
+        unc = _build("uncertainty", cls, {"factor": t.get("factor", 1.0), **extra})
         resolved = {"type": kind, "factor": unc.factor}
+        if kind == "tolerance":           # the arm bounds (the PUMA uses AKB's band)
+            resolved.update({k: getattr(unc, k) for k in ("mass", "inertia", "com")})
     if payload > 0:
         unc = WithPayload(unc, payload)
     resolved["payload"] = payload

@@ -1,0 +1,54 @@
+"""Plant uncertainty on every arm: each run's links drawn within the given bounds from the
+run's own stream (the controller's model unchanged), in simulations and scenarios."""
+
+import numpy as np
+import pytest
+
+from ltsmc import arms, simulate
+from ltsmc._validation import ParameterError
+from ltsmc.controllers import SMC
+from ltsmc.references import Step
+from ltsmc.run_inputs import run_streams
+from ltsmc.uncertainty import Tolerance
+
+
+def test_each_run_draws_its_own_links_within_the_bounds_from_its_stream():
+    arm = arms.load("planar-2")
+    unc = Tolerance(mass=0.2, inertia=0.3, com=0.01)
+    ref = Step(final=(0.5, 0.5), time=0.0, joints=2)
+    tr = simulate(SMC(model=arm), reference=ref, duration=0.01, batch=30, seed=5,
+                  uncertainty=unc, engine_name="reference")
+    d0 = arm.description
+    masses, seen = [], set()
+    for b in range(30):
+        drawn = unc.apply_arm(d0, run_streams(5, b).uncertainty)
+        np.testing.assert_array_equal(tr.plant_params[b], drawn.params())   # its own stream
+        for ln, ln0 in zip(drawn.links, d0.links):
+            assert abs(ln.mass / ln0.mass - 1) <= 0.2
+            i0 = np.array(ln0.inertia)
+            s = np.array(ln.inertia)[i0 != 0] / i0[i0 != 0]
+            assert np.allclose(s, s[0]) and abs(s[0] - 1) <= 0.3           # one scale per link
+            assert np.abs(np.array(ln.com) - ln0.com).max() <= 0.01
+        masses.append(drawn.links[0].mass)
+        seen.add(tuple(tr.plant_params[b]))
+    assert len(seen) == 30 and np.ptp(masses) > 0.1 * d0.links[0].mass
+    # the same run alone draws the same plant
+    alone = simulate(SMC(model=arm), reference=ref, duration=0.01, seed=5, runs=[17],
+                     uncertainty=unc, engine_name="reference")
+    np.testing.assert_array_equal(alone.plant_params[0], tr.plant_params[17])
+    # the controller's model is the nominal arm
+    np.testing.assert_array_equal(SMC(model=arm).model.params, d0.params())
+
+
+def test_a_scenario_draws_an_arm_within_bounds_and_bad_bounds_name_the_key(tmp_path):
+    from ltsmc.experiments.scenario import parse_scenario
+    table = {"robot": {"arm": "planar-2"},
+             "reference": {"final": [0.5, 0.5], "time": 0.0},
+             "uncertainty": {"type": "tolerance", "mass": 0.1, "com": 0.02}}
+    sc = parse_scenario(table)
+    assert sc.resolved["uncertainty"] == {"type": "tolerance", "factor": 1.0, "mass": 0.1,
+                                          "inertia": 0.2, "com": 0.02, "payload": 0.0}
+    with pytest.raises(ParameterError, match=r"uncertainty.mass: must be a number in \[0, 1\)"):
+        parse_scenario({**table, "uncertainty": {"type": "tolerance", "mass": 1.5}})
+    with pytest.raises(ParameterError, match=r"uncertainty.factor: times mass / inertia"):
+        parse_scenario({**table, "uncertainty": {"type": "tolerance", "factor": 5.0}})
