@@ -52,3 +52,32 @@ def test_a_scenario_draws_an_arm_within_bounds_and_bad_bounds_name_the_key(tmp_p
         parse_scenario({**table, "uncertainty": {"type": "tolerance", "mass": 1.5}})
     with pytest.raises(ParameterError, match=r"uncertainty.factor: times mass / inertia"):
         parse_scenario({**table, "uncertainty": {"type": "tolerance", "factor": 5.0}})
+
+
+def test_the_controllers_model_may_be_another_description_of_the_arm(tmp_path):
+    """[controller.model] arm = another arm file: the law runs on its own (wrong) model of
+    the plant; the file is stored resolved; a model of another joint count is refused."""
+    from importlib import resources
+    from ltsmc.experiments.scenario import parse_scenario
+    text = (resources.files("ltsmc.arms") / "shipped" / "planar-2.toml").read_text()
+    heavier = text.replace("mass = 1.0", "mass = 1.3", 1)
+    assert heavier != text
+    (tmp_path / "mine.toml").write_text(heavier)
+    table = {"robot": {"arm": "planar-2"}, "reference": {"final": [0.5, 0.5], "time": 0.0},
+             "simulation": {"duration": 0.2},
+             "controller": {"type": "computed-torque", "model": {"arm": "mine.toml"}}}
+    sc = parse_scenario(table, str(tmp_path))
+    assert sc.resolved["controller"]["model"] == {"arm": str((tmp_path / "mine.toml").resolve())}
+    assert sc.controller.model.description.links[0].mass == 1.3
+    assert sc.plant.description.links[0].mass == 1.0
+    exact = parse_scenario({**table, "controller": {"type": "computed-torque"}})
+    a = sc.run(engine_name="reference")
+    b = exact.run(engine_name="reference")
+    assert np.abs(a.q - b.q).max() > 1e-4            # the model error shows
+    with pytest.raises(ParameterError, match=r"controller.model: has 7 joints; the plant has "
+                       r"n = 2"):
+        parse_scenario({**table, "controller": {"type": "smc", "model": {"arm": "panda"}}})
+    with pytest.raises(ParameterError, match=r"controller.model: on a generic arm is another "
+                       r"description"):
+        parse_scenario({**table, "controller": {"type": "smc",
+                                                "model": {"constants": "published"}}})

@@ -361,3 +361,19 @@ def test_a_study_of_any_laws_compares_every_pair(tmp_path):
         assert f"| uncertainty | joint | {a} degradation | {b} degradation | {b} − {a} | p |" \
             in md
         assert f"{b}'s settled RMS error is" in md
+
+
+def test_a_study_compares_your_own_law_with_a_shipped_one_on_two_workers(tmp_path):
+    """The grid names the law beside the study file by its module; the workers get it by
+    its file; the summary has the paired comparison of the two laws."""
+    import shutil
+    ex_dir = Path(__file__).resolve().parents[1] / "examples" / "own_law"
+    shutil.copy(ex_dir / "integral_smc.py", tmp_path)
+    (tmp_path / "study.toml").write_text(
+        'name = "own-vs-smc"\nbase = "paper-smc-noise"\nseeds = 4\nchunk = 2\n[set]\n'
+        '"simulation.duration" = 1.0\n[grid]\n'
+        '"controller.type" = ["smc", "integral_smc:IntegralSMC"]\n')
+    rep = run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True)
+    assert rep["runs_stored"] == 8 and {r[4] for r in _results(tmp_path / "out")} == {"ok"}
+    md = (tmp_path / "out" / "summary.md").read_text()
+    assert "## Paired comparison: IntegralSMC − SMC on the same seeds" in md

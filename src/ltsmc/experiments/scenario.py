@@ -247,10 +247,17 @@ def _controller(t: dict, reference: Reference, plant: Any, base_dir: str | None 
     model_table = _table(t, "model", "controller.")
     from ..arms import Arm
     if isinstance(plant, Arm) and model_table:
-        raise ParameterError("controller.model", "is not available on a generic arm yet: the "
-                             "controller's nominal model is the arm itself", model_table,
-                             show_value=False)
-    if model_table:
+        # the controller's own description of the arm (another arm file or URDF): real
+        # model error; it must have the plant's joints
+        if not ("arm" in model_table or "urdf" in model_table):
+            raise ParameterError("controller.model", "on a generic arm is another description "
+                                 "of it: arm = \"name\" | \"file.toml\" or urdf = \"file\"",
+                                 model_table, show_value=False)
+        nominal, model_resolved = _arm(model_table, base_dir, "controller.model")
+        if nominal.n != plant.n:
+            raise ParameterError("controller.model", f"has {nominal.n} joints; the plant has "
+                                 f"n = {plant.n}", nominal.n)
+    elif model_table:
         nominal, model_resolved = _constants("controller.model", model_table)
     else:  # default: the controller's model is the plant's
         nominal, model_resolved = plant, None

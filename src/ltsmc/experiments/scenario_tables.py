@@ -143,28 +143,29 @@ def _actuator(t: dict, plant: Any) -> tuple[Actuator | None, dict]:
     return act, dict(t)
 
 
-def _arm(t: dict, base_dir: str | None = None):
+def _arm(t: dict, base_dir: str | None = None, section: str = "robot"):
     """``[robot] arm = "name" | "path.toml"`` or ``urdf = "path.urdf"`` (with optional
-    ``base_link`` / ``tip_link``): a generic n-joint arm (``ltsmc.arms``).  Relative paths
-    are taken from the scenario file's folder."""
+    ``base_link`` / ``tip_link`` / ``lock`` / ``joints``): a generic n-joint arm
+    (``ltsmc.arms``); ``section`` names the table in errors (``controller.model`` for the
+    controller's own arm).  Relative paths are taken from the scenario file's folder and
+    stored resolved, so a written scenario runs from wherever it lies."""
     from ..arms import Arm, load
     from ..arms.urdf import read_urdf
     if "urdf" in t:
-        _check_keys("robot", t, {"urdf", "base_link", "tip_link", "lock", "joints"})
+        _check_keys(section, t, {"urdf", "base_link", "tip_link", "lock", "joints"})
         path = Path(t["urdf"])
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
         lock = t.get("lock", {})
         if not isinstance(lock, dict):
-            raise ParameterError("robot.lock", "must be a table of joint = position", lock)
-        arm = Arm(read_urdf(path, t.get("base_link"), t.get("tip_link"), lock=lock,
-                            joints=t.get("joints")))
-        # the path is stored resolved, so a written scenario runs from wherever it lies
+            raise ParameterError(f"{section}.lock", "must be a table of joint = position", lock)
+        arm = Arm(read_urdf(path, t.get("base_link"), t.get("tip_link"), where=section,
+                            lock=lock, joints=t.get("joints")))
         resolved = {"urdf": str(path.resolve())}
         resolved.update({k: t[k] for k in ("base_link", "tip_link", "lock", "joints")
                          if k in t})
         return arm, resolved
-    _check_keys("robot", t, {"arm"})
+    _check_keys(section, t, {"arm"})
     ref = t["arm"]
     if isinstance(ref, str) and ref.endswith(".toml") and base_dir is not None \
             and not Path(ref).is_absolute():
@@ -172,8 +173,10 @@ def _arm(t: dict, base_dir: str | None = None):
     try:
         arm = load(ref)
     except ParameterError as err:
-        raise err.prefixed("robot") from None
-    return arm, {"arm": t["arm"]}
+        raise err.prefixed(section) from None
+    stored = str(Path(ref).resolve()) if isinstance(ref, str) and ref.endswith(".toml") \
+        else t["arm"]
+    return arm, {"arm": stored}
 
 
 def _reference(t: dict, n_joints: int = 3) -> tuple[Reference, dict]:

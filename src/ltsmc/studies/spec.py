@@ -32,7 +32,7 @@ from typing import Any
 
 from .._validation import ParameterError, positive_int, read_toml
 from ..experiments.scenario import (Scenario, load_scenario, parse_scenario,
-                                    resolve_scenario_arg)
+                                    resolve_scenario_arg, resolved_law_type)
 from .store import STORED_JOINTS
 
 __all__ = ["Study", "Cell", "load_study", "parse_study", "shipped_studies", "resolve_study_arg"]
@@ -159,6 +159,20 @@ def parse_study(data: dict[str, Any], base_dir: Path | None = None) -> Study:
             raise ParameterError(f'grid."{k}"', "must not repeat a value", v)
         if k in sets:
             raise ParameterError(f'grid."{k}"', "is also in [set]; give it in one place", v)
+    # a law module beside the study file (or the base scenario) is named by its file, so
+    # that the study's workers, which get only its table, import it
+    dirs = [str(d) for d in (base_dir, base_sc.base_dir) if d is not None]
+
+    def law(v: Any) -> Any:
+        for d in dirs:
+            r = resolved_law_type(v, d)
+            if r != v:
+                return r
+        return v
+    if "controller.type" in grid and isinstance(grid["controller.type"], list):
+        grid = {**grid, "controller.type": [law(v) for v in grid["controller.type"]]}
+    if "controller.type" in sets:
+        sets = {**sets, "controller.type": law(sets["controller.type"])}
     for k, v in sets.items():   # name the user's key when one of them is wrong
         _check_key(base_sc, "set", k, v)
     try:
