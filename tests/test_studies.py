@@ -325,25 +325,6 @@ def test_resume_refuses_results_of_other_code(tmp_path):
     assert code_version().startswith("0.") and "+" in code_version()
 
 
-def test_a_law_of_your_own_runs_in_a_study_with_two_workers(tmp_path):
-    """The law module lies beside the scenario file, not on the workers' path: the study's
-    table carries the module's resolved file, so spawned workers import it and every run
-    is stored (before: 400 failed runs and BrokenProcessPool)."""
-    import shutil
-    ex_dir = Path(__file__).resolve().parents[1] / "examples" / "own_law"
-    shutil.copy(ex_dir / "integral_smc.py", tmp_path)
-    shutil.copy(ex_dir / "scenario.toml", tmp_path / "own.toml")
-    (tmp_path / "study.toml").write_text(
-        'name = "own"\nbase = "own.toml"\nseeds = 4\nchunk = 2\n[set]\n'
-        '"simulation.duration" = 1.0\n[grid]\n"controller.K" = [5.0, 10.0]\n')
-    rep = run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True)
-    assert rep["runs_stored"] == 8
-    rows = _results(tmp_path / "out")
-    assert len(rows) == 8 and {r[4] for r in rows} == {"ok"}
-    one = run_study(str(tmp_path / "study.toml"), tmp_path / "one", workers=1, quiet=True)
-    assert one["runs_stored"] == 8 and _results(tmp_path / "one") == rows
-
-
 def test_a_study_of_any_laws_compares_every_pair(tmp_path):
     """A grid over three laws (none of them LTSMC) gets the paired comparison and the
     degradation under uncertainty for each of the three pairs (the user had computed
@@ -364,8 +345,10 @@ def test_a_study_of_any_laws_compares_every_pair(tmp_path):
 
 
 def test_a_study_compares_your_own_law_with_a_shipped_one_on_two_workers(tmp_path):
-    """The grid names the law beside the study file by its module; the workers get it by
-    its file; the summary has the paired comparison of the two laws."""
+    """The law module lies beside the study file, not on the workers' path: the grid names
+    it by its module, the study's table by its file, so spawned workers import it and
+    every run is stored (before: every run failed, BrokenProcessPool); the summary has
+    the paired comparison of the two laws."""
     import shutil
     ex_dir = Path(__file__).resolve().parents[1] / "examples" / "own_law"
     shutil.copy(ex_dir / "integral_smc.py", tmp_path)

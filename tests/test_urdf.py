@@ -286,3 +286,32 @@ def test_arm_show_prints_the_chain_and_draws_it(tmp_path, capsys):
     assert main(["arm", "show", str(path), "--lock", "finger_a_joint"]) == 2
     assert main(["arm", "show", "puma560", "--no-figure"]) == 2
     assert "explicit PUMA model has no link chain" in capsys.readouterr().err
+
+
+def test_the_files_a_urdf_tuning_writes_run_again_from_another_folder(tmp_path):
+    """tuned/<law>.toml and scenario.resolved.toml of a URDF scenario store the URDF's
+    resolved path: copied elsewhere, they load and run."""
+    import shutil
+
+    from ltsmc.cli import main
+    from ltsmc.experiments.scenario import load_scenario
+    from ltsmc.tuning.run import run_tuning
+    _write(tmp_path, PLANAR)
+    (tmp_path / "base.toml").write_text(
+        'name = "u"\n[simulation]\nduration = 0.2\n[robot]\nurdf = "arm.urdf"\n'
+        '[reference]\nfinal = [0.5, 0.2]\ntime = 0.05\n[controller]\ntype = "smc"\n'
+        'lam = 5.0\nK = 20.0\n')
+    (tmp_path / "t.toml").write_text(
+        'name = "ut"\nbase = "base.toml"\n[tune]\nlaws = ["smc"]\nbudget = 4\npopulation = 2\n'
+        'seeds = 1\neval_seeds = 1\n[objective]\nitae = 1.0\n[space.smc]\n'
+        'lam = { low = 1.0, high = 20.0 }\nK = { low = 5.0, high = 50.0 }\n')
+    run_tuning(str(tmp_path / "t.toml"), tmp_path / "out", quiet=True)
+    assert main(["run", str(tmp_path / "base.toml"), "--out", str(tmp_path / "run"),
+                 "--no-figure"]) == 0
+    away = tmp_path / "elsewhere"
+    away.mkdir()
+    for src in (tmp_path / "out" / "tuned" / "smc.toml",
+                tmp_path / "run" / "scenario.resolved.toml"):
+        shutil.copy(src, away / src.name)
+        sc = load_scenario(away / src.name)
+        assert sc.plant.n == 2 and sc.run_metrics().final_error.shape == (1, 2)
