@@ -189,7 +189,7 @@ print(json.dumps({"unit": METRIC_UNITS["max_abs_error"], "engine": fast.info["en
 '''
 
 
-def test_a_new_metric_is_one_definition():
+def test_a_new_metric_is_one_definition(tmp_path):
     """One Metric appended to the registry (name, unit, sample definition, accumulator)
     is a field of the results, has its unit, is accumulated in the compiled loop and
     computed from samples by the reference engine, the two equal (and equal to the
@@ -198,7 +198,9 @@ def test_a_new_metric_is_one_definition():
     import json
     import subprocess
     import sys
-    out = subprocess.run([sys.executable, "-c", _NEW_METRIC], capture_output=True, text=True,
+    script = tmp_path / "new_metric.py"        # a file: the loop is built from its text
+    script.write_text(_NEW_METRIC)
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                          timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     r = json.loads(out.stdout.strip().splitlines()[-1])

@@ -302,7 +302,7 @@ def test_the_files_a_urdf_tuning_writes_run_again_from_another_folder(tmp_path):
         '[reference]\nfinal = [0.5, 0.2]\ntime = 0.05\n[controller]\ntype = "smc"\n'
         'lam = 5.0\nK = 20.0\n')
     (tmp_path / "t.toml").write_text(
-        'name = "ut"\nbase = "base.toml"\n[tune]\nlaws = ["smc"]\nbudget = 4\npopulation = 2\n'
+        'name = "ut"\nbase = "base.toml"\n[tune]\nlaws = ["smc"]\nbudget = 8\npopulation = 4\n'
         'seeds = 1\neval_seeds = 1\n[objective]\nitae = 1.0\n[space.smc]\n'
         'lam = { low = 1.0, high = 20.0 }\nK = { low = 5.0, high = 50.0 }\n')
     run_tuning(str(tmp_path / "t.toml"), tmp_path / "out", quiet=True)

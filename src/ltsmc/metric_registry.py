@@ -5,10 +5,14 @@ A :class:`Metric` is the whole of a metric.  ``samples`` is the readable definit
 run and joint (a :class:`Window`: the samples after the joint's step, and the last second);
 :func:`ltsmc.metrics.metrics_from_samples` evaluates it.  ``update`` and ``finish`` are the
 same definition accumulated inside the compiled loop without recording the trajectory:
-``update`` (a ``register_jitable`` function) adds one sample of one lane to the metric's own
-accumulators, ``finish`` turns the accumulators of a batch into values with the same
-floating-point formulas (:mod:`ltsmc.metrics_loop` builds the loop's ``accumulate`` from
-the ``update`` of every metric).  The two are tested equal, metric by metric, on every law
+``update`` adds one sample of one lane to the metric's own accumulators, ``finish`` turns
+the accumulators of a batch into values with the same floating-point formulas.
+:mod:`ltsmc.metrics_loop` writes the loop's ``accumulate`` from the *text* of every
+metric's ``update`` (its body pasted into the lane loop of its group, the slot bases ``f``
+and ``i`` replaced by the metric's numbers): called as functions, the updates cost 11 % of
+the paper kernel's time (measured), so an ``update`` is a plain function in a file, with
+exactly its group's parameter names (checked), and ``register_jitable`` so that it can also
+be called on its own.  The two are tested equal, metric by metric, on every law
 and every shipped arm (``tests/test_inloop_metrics.py``).
 
 A metric's ``group`` says which samples its ``update`` sees, with which arguments:

@@ -14,6 +14,7 @@ spectral ``hf_power`` needs the torque history, which the kernel keeps per chunk
 
 from __future__ import annotations
 
+import ast
 from typing import NamedTuple
 
 import numpy as np
@@ -83,16 +84,48 @@ def _reset_source() -> str:
     return "\n".join(lines + ["            pass"]) + "\n"
 
 
-_ARGS = {"last": "e", "step": "m, z, yy, dy, sgn", "post": "k, m, n, e, u, C[j, l], lim[j], sat_on",
-         "sliding": "m, s, sg, eta, phi[j, l], use_phi"}
+#: the names each group's ``update`` receives its sample under, in the generated loop
+_PARAMS = {"last": ("e",), "step": ("m", "z", "yy", "dy", "sgn"),
+           "post": ("k", "m", "n", "e", "u", "c", "lim", "sat_on"),
+           "sliding": ("m", "s", "sg", "eta", "phi", "use_phi")}
+
+
+class _Offsets(ast.NodeTransformer):
+    """An update's body with its slot bases ``f``, ``i`` as the metric's numbers."""
+
+    def __init__(self, f: int, i: int) -> None:
+        self.values = {"f": f, "i": i}
+
+    def visit_Name(self, node: ast.Name) -> ast.AST:
+        if node.id in self.values and isinstance(node.ctx, ast.Load):
+            return ast.copy_location(ast.Constant(self.values[node.id]), node)
+        return node
+
+
+def _body(m, indent: str) -> list[str]:
+    """The text of metric ``m``'s ``update`` body, inlined: its parameters are the loop's
+    names (checked), its slot bases its own numbers.  (Calling each update as a function
+    cost 11 % of the paper kernel's time, measured; the text is the same arithmetic.)"""
+    import inspect
+    import textwrap
+    fn = ast.parse(textwrap.dedent(inspect.getsource(m.update))).body[0]
+    names = tuple(a.arg for a in fn.args.args)
+    want = ("FA", "IA", "f", "i", "j", "l", *_PARAMS[m.group])
+    if names != want:
+        raise TypeError(f"metric {m.name!r}: update must take {', '.join(want)}; it takes "
+                        f"{', '.join(names)}")
+    f, i = SLOTS[m.name]
+    body = [_Offsets(f, i).visit(stmt) for stmt in fn.body
+            if not (isinstance(stmt, ast.Expr) and isinstance(stmt.value, ast.Constant))]
+    text = "\n".join(ast.unparse(ast.fix_missing_locations(stmt)) for stmt in body)
+    return [f"{indent}# {m.name}"] + [indent + ln for ln in text.splitlines()]
 
 
 def _calls(group: str, indent: str) -> list[str]:
     out = []
     for m in METRICS:
         if m.group == group:
-            f, i = SLOTS[m.name]
-            out.append(f"{indent}_u_{m.name}(FA, IA, {f}, {i}, j, l, {_ARGS[group]})")
+            out += _body(m, indent)
     return out or [f"{indent}pass"]
 
 
@@ -102,7 +135,7 @@ def _accumulate_source() -> str:
     order."""
     lines = [
         "def accumulate(k, X, R, TAU, DG, FA, IA, mk, my0, mdy, k_last, n, s_off, eta_off,",
-        "               phi, use_phi, C, lim, sat_on, nj, nl):",
+        "               PHI, use_phi, C, LIM, sat_on, nj, nl):",
         "    for j in range(nj):",
         "        k0 = mk[j]",
         "        rj = R[k, j]",
@@ -121,21 +154,24 @@ def _accumulate_source() -> str:
         "                yy = X[j, l] - y0",
         "                z = yy / dy",
         *_calls("step", "                "),
+        "        lim = LIM[j]",
         "        for l in range(nl):",
         "            e = rj - X[j, l]",
         "            u = TAU[j, l]",
+        "            c = C[j, l]",
         *_calls("post", "            "),
         "        if s_off >= 0:",
         "            for l in range(nl):",
         "                s = DG[s_off + j, l]",
         "                sg = np.sign(s)",
         "                eta = DG[eta_off + j, l] if eta_off >= 0 else 0.0",
+        "                phi = PHI[j, l]",
         *_calls("sliding", "                "),
     ]
     return "\n".join(lines) + "\n"
 
 
-_ENV = {"np": np, **{f"_u_{m.name}": m.update for m in METRICS if m.update is not None}}
+_ENV = {"np": np}
 #: accumulators of lanes 0..nl-1 to their start values: ``reset_lanes(FA, IA, nj, nl)``
 reset_lanes = _generate("reset_lanes", _reset_source(), dict(_ENV))
 #: update the accumulators ``FA (N_FACC, nj, lanes)``, ``IA (N_IACC, nj, lanes)`` of lanes
