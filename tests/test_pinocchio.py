@@ -33,6 +33,11 @@ def _robots_dir() -> Path:
 
 #: (id, file under robots/, base_link, tip_link, joints that move: n)
 ROBOTS = [
+    # a prismatic joint that moves: the first finger slides, the second (its mimic) is
+    # locked half open
+    ("panda-arm-and-a-sliding-finger", "panda_description/urdf/panda.urdf", None,
+     {"joints": [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1"],
+      "lock": {"panda_finger_joint2": 0.02}}, 8),
     ("ur3", "ur_description/urdf/ur3_robot.urdf", None, "tool0", 6),
     ("ur5", "ur_description/urdf/ur5_robot.urdf", None, "tool0", 6),
     ("ur10", "ur_description/urdf/ur10_robot.urdf", None, "tool0", 6),
@@ -44,6 +49,24 @@ ROBOTS = [
     ("talos-torso-left-arm-10", "talos_data/robots/talos_reduced.urdf", None,
      "gripper_left_motor_double_link", 10),
 ]
+
+
+def _read(path: Path, base, tip):
+    """ltsmc's chain of the file: to ``tip`` (a link name), or by ``joints`` and ``lock``."""
+    if isinstance(tip, dict):
+        return read_urdf(path, base, None, **tip)
+    return read_urdf(path, base, tip)
+
+
+def _chain_args(tip) -> tuple[str, list[str]]:
+    """The same choice as scenario [robot] lines and as ``ltsmc arm show`` options."""
+    if isinstance(tip, dict):
+        lock = ", ".join(f"{k} = {v!r}" for k, v in tip["lock"].items())
+        joints = ", ".join(f'"{j}"' for j in tip["joints"])
+        return (f"joints = [{joints}]\nlock = {{ {lock} }}\n",
+                ["--joints", ",".join(tip["joints"]),
+                 *[a for k, v in tip["lock"].items() for a in ("--lock", f"{k}={v}")]])
+    return f'tip_link = "{tip}"\n', ["--tip-link", tip]
 
 
 def _pin_reduced(path: Path, desc, q_lock: dict):
@@ -89,7 +112,7 @@ def _locks(desc) -> dict:
 def test_mass_matrix_bias_and_forward_dynamics_equal_pinocchio(robot):
     _, rel, base, tip, n = robot
     path = _robots_dir() / rel
-    desc = read_urdf(path, base, tip)
+    desc = _read(path, base, tip)
     assert desc.n == n
     arm = arms.Arm(desc)
     model = _pin_reduced(path, desc, _locks(desc))
@@ -97,7 +120,7 @@ def test_mass_matrix_bias_and_forward_dynamics_equal_pinocchio(robot):
     rng = np.random.default_rng(7)
     for _ in range(20):
         lo, hi = np.maximum(arm.qlim[:, 0], -np.pi), np.minimum(arm.qlim[:, 1], np.pi)
-        q = rng.uniform(lo, hi)
+        q = rng.uniform(lo, hi)              # (a prismatic joint's range is in metres)
         qd = rng.uniform(-2.0, 2.0, n)
         tau = rng.uniform(-5.0, 5.0, n)
         qp = _pin_q(model, q)
@@ -140,14 +163,17 @@ def test_each_robot_runs_smc_and_computed_torque_from_a_scenario_and_is_drawn(ro
     from ltsmc.cli import main
     from ltsmc.trajectory import Trajectory
     name, rel, base, tip, n = robot
-    arm = arms.Arm(read_urdf(_robots_dir() / rel, base, tip))
-    mid = np.clip(0.0, arm.qlim[:, 0] + 0.1, arm.qlim[:, 1] - 0.1)
+    arm = arms.Arm(_read(_robots_dir() / rel, base, tip))
+    lo, hi = arm.qlim[:, 0], arm.qlim[:, 1]
+    mid = np.clip(0.0, lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo))
+    step = np.minimum(0.05, 0.1 * (hi - lo))
+    robot_lines, show_args = _chain_args(tip)
     for law, gains in (("smc", 'lam = 20.0\nK = 5.0\nphi = 0.05\ngain_units = "acceleration"'),
                        ("computed-torque", "Kp = 400.0\nKv = 40.0")):
         (tmp_path / f"{law}.toml").write_text(
             f'name = "{name}-{law}"\n[simulation]\nduration = 0.05\n[robot]\n'
-            f'urdf = "{_robots_dir() / rel}"\ntip_link = "{tip}"\n[reference]\n'
-            f"initial = {mid.tolist()}\nfinal = {(mid + 0.05).tolist()}\ntime = 0.0\n"
+            f'urdf = "{_robots_dir() / rel}"\n{robot_lines}[reference]\n'
+            f"initial = {mid.tolist()}\nfinal = {(mid + step).tolist()}\ntime = 0.0\n"
             f'[controller]\ntype = "{law}"\n{gains}\n')
         out = tmp_path / law
         assert main(["run", str(tmp_path / f"{law}.toml"), "--engine", "reference",
@@ -156,6 +182,5 @@ def test_each_robot_runs_smc_and_computed_torque_from_a_scenario_and_is_drawn(ro
         err = np.abs(tr.e[0])
         assert np.isfinite(tr.q).all() and (err[-1] < err[1]).all(), (law, err[[1, -1]])
     png = tmp_path / "chain.png"
-    assert main(["arm", "show", str(_robots_dir() / rel), "--tip-link", tip,
-                 "--out", str(png)]) == 0
+    assert main(["arm", "show", str(_robots_dir() / rel), *show_args, "--out", str(png)]) == 0
     assert png.read_bytes()[:4] == b"\x89PNG"

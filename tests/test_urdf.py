@@ -148,7 +148,9 @@ def test_urdf_arm_in_two_blocks_equals_the_reference(tmp_path):
     (('iyy="0.083" izz="0.083" ixy="0" ixz="0" iyz="0"/></inertial></link>\n  <link name="l2">',
       'iyy="0.083" izz="0.083" ixy="1" ixz="0" iyz="0"/></inertial></link>\n  <link name="l2">'),
      "link 'l1' has an inertia tensor that is not positive semi-definite"),
-    (('type="continuous"', 'type="prismatic"'), "joint 'elbow' is 'prismatic'"),
+    (('type="continuous"', 'type="prismatic"'), "joint 'elbow' is prismatic and has no "
+     "<limit lower upper>"),
+    (('type="continuous"', 'type="floating"'), "joint 'elbow' is 'floating'"),
 ])
 def test_bad_urdf_names_the_link_or_joint(tmp_path, change, msg):
     text = PLANAR.replace(*change)
@@ -315,3 +317,75 @@ def test_the_files_a_urdf_tuning_writes_run_again_from_another_folder(tmp_path):
         shutil.copy(src, away / src.name)
         sc = load_scenario(away / src.name)
         assert sc.plant.n == 2 and sc.run_metrics().final_error.shape == (1, 2)
+
+
+CART_POLE = """<robot name="cartpole">
+  <link name="rail"/>
+  <link name="cart"><inertial><origin xyz="0 0 0"/><mass value="2.0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="pole"><inertial><origin xyz="0.5 0 0"/><mass value="0.3"/>
+    <inertia ixx="1e-4" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="slide" type="prismatic"><parent link="rail"/><child link="cart"/>
+    <origin xyz="0 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-2" upper="2" effort="50" velocity="3"/></joint>
+  <joint name="hinge" type="continuous"><parent link="cart"/><child link="pole"/>
+    <origin xyz="0 0 0"/><axis xyz="0 0 1"/></joint>
+</robot>
+"""
+
+
+def test_a_prismatic_joint_moves_cart_pole_against_the_closed_form(tmp_path):
+    """A cart on a rail (prismatic) with a pole (revolute): M(q) and the gravity torque
+    equal the closed form, and the compiled kernel equals the numpy loop bit for bit."""
+    from ltsmc import simulate
+    from ltsmc.controllers import SMC
+    from ltsmc.references import Step
+    desc = read_urdf(_write(tmp_path, CART_POLE))
+    assert [ln.prismatic for ln in desc.links] == [True, False]
+    desc = type(desc)(desc.name, desc.links, desc.convention, gravity=(0.0, -9.81, 0.0))
+    arm = arms.Arm(desc)
+    q = np.column_stack([np.linspace(-1, 1, 7), np.linspace(-3, 3, 7)])
+    mc, mp, l, izz = 2.0, 0.3, 0.5, 0.02
+    th = q[:, 1]
+    M = np.zeros((7, 2, 2))
+    M[:, 0, 0] = mc + mp
+    M[:, 0, 1] = M[:, 1, 0] = -mp * l * np.sin(th)
+    M[:, 1, 1] = mp * l * l + izz
+    np.testing.assert_allclose(arm.mass_matrix(q), M, rtol=0, atol=1e-13)
+    G = np.column_stack([np.zeros(7), mp * 9.81 * l * np.cos(th)])
+    np.testing.assert_allclose(arm.gravity_torque(q), G, rtol=0, atol=1e-12)
+    kw = dict(reference=Step(final=(0.3, 0.5), time=0.0, joints=2), duration=0.1, batch=70,
+              seed=1)
+    ctrl = SMC(model=arms.load(_write(tmp_path, CART_POLE)), lam=5.0, K=5.0,
+               gain_units="acceleration")
+    a = simulate(ctrl, engine_name="reference", **kw)
+    b = simulate(ctrl, **kw)
+    np.testing.assert_array_equal(a.q, b.q)
+
+
+_NO_L2 = ('<link name="l2"><inertial><origin xyz="0.5 0 0"/><mass value="1"/>\n    <inertia '
+          'ixx="1e-4" iyy="0.083" izz="0.083" ixy="0" ixz="0" iyz="0"/></inertial></link>',
+          '<link name="l2"/>')
+_NO_TOOL = ('<mass value="0.2"/>\n    <inertia ixx="1e-4" iyy="1e-4" izz="1e-4"',
+            '<mass value="0"/>\n    <inertia ixx="0" iyy="0" izz="0"')
+_NOT_PSD = ('ixx="1e-4" iyy="0.083" izz="0.083" ixy="0" ixz="0" iyz="0"/></inertial></link>\n  '
+            '<link name="l2">', 'ixx="1e-4" iyy="0.083" izz="0.083" ixy="1" ixz="0" iyz="0"/>'
+            '</inertial></link>\n  <link name="l2">')
+
+
+@pytest.mark.parametrize("changes, args, msg", [
+    ((_NO_L2, _NO_TOOL), [], "link 'l2' moves (joint 'elbow') but has no mass"),
+    ((_NOT_PSD,), [], "link 'l1' has an inertia tensor that is not positive semi-definite"),
+    ((), ["--lock", "thumb=0.1"], "robot.lock.thumb: is not a joint of the URDF"),
+    ((), ["--joints", "elbow,shoulder"], "robot.joints: must lie on one path"),
+], ids=["no-mass-on-a-moving-link", "not-psd", "unknown-lock", "not-a-chain"])
+def test_bad_urdfs_exit_2_with_one_line_naming_the_link_or_key(tmp_path, capsys, changes,
+                                                                 args, msg):
+    from ltsmc.cli import main
+    text = PLANAR
+    for old, new in changes:
+        assert old in text
+        text = text.replace(old, new)
+    assert main(["arm", "show", str(_write(tmp_path, text)), "--no-figure", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: ") and msg in err, err

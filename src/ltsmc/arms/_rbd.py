@@ -44,6 +44,8 @@ A, CA, SA, D, OFF, MASS, HX, IXX, UX, BUX, ARM, VISC, COUL, VCOUL, R0, P0 = (
     0, 1, 2, 3, 4, 5, 6, 9, 15, 18, 21, 22, 23, 24, 25, 34)
 NP = 37
 URDF = 2     # the third "convention": a fixed origin (R0, p0), then a rotation about u
+#              (or, for a prismatic joint, stored as u = 0 and b x u = its axis, a
+#              translation along it)
 # work-array rows per joint
 WR, WP, WV, WA, WF, WCM, WCH, WCI, WX = 0, 9, 12, 18, 24, 30, 31, 34, 40
 NW = 46      # WX (6 rows of joint 0's slot): scratch of the CRBA's force chain and Cholesky
@@ -77,7 +79,20 @@ def link_transform(pa, mdh, i, qi, W, c):
     sa = pa[k + SA, c]
     a = pa[k + A, c]
     d = pa[k + D, c]
-    if mdh == URDF:       # R0 Rot(u, theta), origin p0
+    # a prismatic joint (its motion S = (0, u), u stored as b x u) has u = 0; read on lane
+    # 0, the same for every run (uncertainty draws bodies, not axes): a branch that is the
+    # same for all lanes (the kernel's lane loops stay vectorised; numpy takes one path)
+    if mdh == URDF and pa[k + UX, 0] == 0.0 and pa[k + UX + 1, 0] == 0.0 \
+            and pa[k + UX + 2, 0] == 0.0:
+        # R0, origin p0 + R0 u q
+        tx, ty, tz = qi * pa[k + BUX, c], qi * pa[k + BUX + 1, c], qi * pa[k + BUX + 2, c]
+        for r in range(3):
+            a0, a1, a2 = pa[k + R0 + 3 * r, c], pa[k + R0 + 3 * r + 1, c], pa[k + R0 + 3 * r + 2, c]
+            W[WR + 3 * r, i, c] = a0
+            W[WR + 3 * r + 1, i, c] = a1
+            W[WR + 3 * r + 2, i, c] = a2
+            W[WP + r, i, c] = pa[k + P0 + r, c] + a0 * tx + a1 * ty + a2 * tz
+    elif mdh == URDF:     # R0 Rot(u, theta), origin p0
         ux, uy, uz = pa[k + UX, c], pa[k + UX + 1, c], pa[k + UX + 2, c]
         v = 1.0 - co
         q00, q01, q02 = co + ux * ux * v, ux * uy * v - uz * s, ux * uz * v + uy * s

@@ -88,6 +88,7 @@ class Link:
     velocity: float = math.inf                 # the joint's speed limit, rad/s
     origin: tuple[float, ...] = (0.0,) * 6     # URDF chains: joint origin xyz, rpy
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)   # URDF chains: joint axis
+    prismatic: bool = False                    # URDF chains: the joint slides along axis
 
     def __post_init__(self) -> None:
         w = f"link {self.name!r}"
@@ -97,6 +98,8 @@ class Link:
         if not norm > 0:
             raise ParameterError(f"{w}.axis", "must be a non-zero vector", list(ax))
         object.__setattr__(self, "axis", tuple(x / norm for x in ax))
+        if not isinstance(self.prismatic, bool):
+            raise ParameterError(f"{w}.prismatic", "must be true or false", self.prismatic)
         for k in ("a", "alpha", "d", "offset"):
             object.__setattr__(self, k, _num(f"{w}.{k}", getattr(self, k)))
         for k in ("mass", "armature", "viscous", "coulomb"):
@@ -149,6 +152,10 @@ class ArmDescription:
         v = _num("coulomb_velocity", self.coulomb_velocity)
         if v <= 0:
             raise ParameterError("coulomb_velocity", "must be > 0", v)
+        slides = [ln.name for ln in self.links if ln.prismatic]
+        if slides and self.convention != "urdf":
+            raise ParameterError(f"link {slides[0]!r}.prismatic", "is for URDF chains (the DH "
+                                 "conventions here are revolute)", True)
         names = [ln.name for ln in self.links]
         if len(set(names)) != len(names):
             raise ParameterError("link.name", "joint names must be unique", names)
@@ -204,8 +211,12 @@ class ArmDescription:
             else:
                 u = np.array([0.0, sa, ca])
                 b = -np.array([ln.a, ln.d * sa, ln.d * ca])
-            p[k + R.UX:k + R.UX + 3] = u
-            p[k + R.BUX:k + R.BUX + 3] = np.cross(b, u)
+            if ln.prismatic:          # S = (0, u): no rotation, a translation along u
+                p[k + R.UX:k + R.UX + 3] = 0.0
+                p[k + R.BUX:k + R.BUX + 3] = u
+            else:
+                p[k + R.UX:k + R.UX + 3] = u
+                p[k + R.BUX:k + R.BUX + 3] = np.cross(b, u)
             p[k + R.ARM], p[k + R.VISC], p[k + R.COUL] = ln.armature, ln.viscous, ln.coulomb
             p[k + R.VCOUL] = self.coulomb_velocity
         p[self.n * R.NP:] = self.gravity

@@ -19,7 +19,8 @@ limit (both shown by ``ltsmc arm show``).
 
 Errors name the link, joint or key: a moving link with no mass anywhere on it, a link
 with a mass but no inertia tensor or a non-positive mass, an inertia tensor with a
-negative eigenvalue, a prismatic or floating joint that should move, a ``lock`` or
+negative eigenvalue, a floating or planar joint that should move (revolute, continuous and
+prismatic joints move; a prismatic one needs its ``<limit>``), a ``lock`` or
 ``joints`` name the file does not have, a joint list that is not a chain.
 """
 
@@ -35,7 +36,7 @@ from .description import ArmDescription, Link, combine_inertia
 
 __all__ = ["read_urdf"]
 
-MOVING = ("revolute", "continuous")
+MOVING = ("revolute", "continuous", "prismatic")
 LOCKABLE = ("revolute", "continuous", "prismatic", "fixed")
 
 
@@ -222,9 +223,9 @@ def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | No
     chain = _moving_joints(robot, by_child, children, base, tip_link, joints, where)
     for j in chain:
         if j.type not in MOVING:
-            raise ParameterError(where, f"joint {j.name!r} is {j.type!r}: only revolute and "
-                                 "continuous joints move (lock it: leave it out of the chain)",
-                                 show_value=False)
+            raise ParameterError(where, f"joint {j.name!r} is {j.type!r}: only revolute, "
+                                 "continuous and prismatic joints move (lock it: leave it out "
+                                 "of the chain)", show_value=False)
     moving = {j.name for j in chain}
     pos = _lock_positions(robot, dict(lock or {}), moving, where)
     # every link below the base: its owner (the last moving joint above it) and its pose in
@@ -267,8 +268,12 @@ def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | No
         m, com, ic = combine_inertia(parts[j.name])
         axis = (0.0, 0.0, 1.0) if j.axis is None else tuple(float(a) for a in j.axis)
         lo, hi = (-np.pi, np.pi)
-        if j.type == "revolute" and j.limit is not None and j.limit.lower is not None:
+        if j.type in ("revolute", "prismatic") and j.limit is not None \
+                and j.limit.lower is not None:
             lo, hi = float(j.limit.lower), float(j.limit.upper)
+        elif j.type == "prismatic":
+            raise ParameterError(where, f"joint {j.name!r} is prismatic and has no <limit "
+                                 "lower upper>: its range is needed", show_value=False)
         lim = j.limit
         effort = float(lim.effort) if lim is not None and lim.effort else float("inf")
         velocity = float(lim.velocity) if lim is not None and lim.velocity else float("inf")
@@ -276,6 +281,7 @@ def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | No
         built.append(Link(name=j.name, mass=m, com=tuple(com),
                           inertia=(ic[0, 0], ic[1, 1], ic[2, 2], ic[0, 1], ic[1, 2], ic[0, 2]),
                           qlim=(lo, hi), effort=effort, velocity=velocity,
-                          origin=(*T[:3, 3], *_rpy(T[:3, :3])), axis=axis))
+                          origin=(*T[:3, 3], *_rpy(T[:3, :3])), axis=axis,
+                          prismatic=j.type == "prismatic"))
     return ArmDescription(name=robot.name or path.stem, links=tuple(built), convention="urdf",
                           source=f"URDF {path.name}", notes=tuple(notes))
