@@ -9,12 +9,18 @@ of its own, named by a prefix and a hash of the sources it is built from; see
 from __future__ import annotations
 
 import os
+import threading
 from contextlib import contextmanager
 
 import numba
 
 __all__ = ["cache_base", "kernel_cache", "compile_lock", "source_digest",
-           "prune_kernel_caches", "CACHE_KEEP_DAYS"]
+           "prune_kernel_caches", "CACHE_KEEP_DAYS", "LLVM_OPTIONS_LOCK"]
+
+#: LLVM's options are process-wide: a compile that sets its own (the arm kernels') and one
+#: that needs the defaults (``arms.compiled``) must not overlap; the threads of a tuning
+#: compile their laws' kernels side by side (numba's lock covers only its compile step)
+LLVM_OPTIONS_LOCK = threading.RLock()
 
 
 def source_digest(*extra: bytes) -> str:

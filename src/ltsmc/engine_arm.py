@@ -32,7 +32,8 @@ from numba.extending import register_jitable
 
 from . import engine
 from . import metrics_loop as ML
-from ._kernelcache import cache_base, compile_lock, kernel_cache, source_digest
+from ._kernelcache import (LLVM_OPTIONS_LOCK, cache_base, compile_lock, kernel_cache,
+                           source_digest)
 from .arms import _rbd as R
 from .providers import _rk4, _rk4_explicit, _rk4_rigid
 from .controllers import interface as li
@@ -342,9 +343,16 @@ def _compile(kernel, folder, sig, options: tuple = _LLVM_OPTIONS, what: str = ""
     """Compile ``kernel`` for ``sig`` (or load it from the disk cache in ``folder``) under
     the LLVM ``options`` (default :data:`_LLVM_OPTIONS`), every option put back after;
     ``what`` names it in the notice a terminal gets when it really compiles."""
-    import llvmlite.binding as llvm
     if folder is not None and tuple(sig) in kernel.overloads:
         return                                   # compiled in this process already
+    with LLVM_OPTIONS_LOCK:
+        _compile_locked(kernel, folder, sig, options, what)
+
+
+def _compile_locked(kernel, folder, sig, options: tuple, what: str) -> None:
+    import llvmlite.binding as llvm
+    if folder is not None and tuple(sig) in kernel.overloads:
+        return
     _announce(folder, what)
     for opt in options:
         llvm.set_option("ltsmc", opt)

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._kernelcache import compile_lock, kernel_cache, source_digest
+from .._kernelcache import LLVM_OPTIONS_LOCK, compile_lock, kernel_cache, source_digest
 from . import _rbd as R
 
 __all__ = ["inverse_dynamics", "forward_dynamics", "mass_matrix"]
@@ -67,7 +67,9 @@ def _run(dispatcher, args):
     # tests check it bit for bit against numpy)
     sig = tuple(numba.typeof(a) for a in args)
     if sig not in dispatcher.overloads:
-        with compile_lock(_CACHE):       # one process compiles, the others load its result
+        # one process compiles, the others load its result; never under another thread's
+        # LLVM options (under the arm kernels' budget these loops compiled wrongly)
+        with LLVM_OPTIONS_LOCK, compile_lock(_CACHE):
             dispatcher.compile(sig)
     dispatcher(*args)
 
