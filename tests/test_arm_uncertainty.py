@@ -50,8 +50,13 @@ def test_a_scenario_draws_an_arm_within_bounds_and_bad_bounds_name_the_key(tmp_p
                                           "inertia": 0.2, "com": 0.02, "payload": 0.0}
     with pytest.raises(ParameterError, match=r"uncertainty.mass: must be a number in \[0, 1\)"):
         parse_scenario({**table, "uncertainty": {"type": "tolerance", "mass": 1.5}})
-    with pytest.raises(ParameterError, match=r"uncertainty.factor: times mass / inertia"):
-        parse_scenario({**table, "uncertainty": {"type": "tolerance", "factor": 5.0}})
+    wide = parse_scenario({**table, "uncertainty": {"type": "tolerance", "factor": 5.0}})
+    with pytest.raises(ParameterError, match=r"uncertainty.factor: times uncertainty.mass / "
+                       r".inertia must stay below 1 on an arm"):
+        wide.run_metrics(engine_name="reference")
+    # the PUMA's band takes any factor (its draw has no such bound)
+    puma = parse_scenario({"uncertainty": {"type": "tolerance", "factor": 5.0}})
+    assert puma.uncertainty.factor == 5.0
 
 
 def test_the_controllers_model_may_be_another_description_of_the_arm(tmp_path):

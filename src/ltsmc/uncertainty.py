@@ -65,9 +65,6 @@ class Tolerance:
                 raise ParameterError(key, f"must be a number in [0, {hi:g})" if hi < 2 else
                                      "must be a number >= 0 (m)", v)
             object.__setattr__(self, key, float(v))
-        if self.factor * max(self.mass, self.inertia) >= 1.0:
-            raise ParameterError("factor", "times mass / inertia must stay below 1 (a mass or "
-                                 "inertia drawn to zero or below)", self.factor)
 
     def apply(self, constants: Puma560Constants, rng: np.random.Generator) -> Puma560Constants:
         return constants.draw_within_tolerance(rng, self.factor)
@@ -75,6 +72,10 @@ class Tolerance:
     def apply_arm(self, desc: "ArmDescription", rng: np.random.Generator) -> "ArmDescription":
         """The arm with every link's mass, inertia and centre of mass drawn (see above)."""
         f = self.factor
+        if f * max(self.mass, self.inertia) >= 1.0:      # (the PUMA's band has no such bound)
+            raise ParameterError("uncertainty.factor", "times uncertainty.mass / .inertia must "
+                                 "stay below 1 on an arm (a mass or inertia drawn to zero or "
+                                 "below)", f)
         links = []
         for ln in desc.links:
             u_m, u_i = rng.uniform(-1.0, 1.0, 2)
