@@ -248,7 +248,8 @@ def test_bad_lock_and_joint_lists_name_the_key(tmp_path):
         read_urdf(path, joints=["shoulder", "wrist"])
     three = ["shoulder", "elbow", "finger_a_joint"]
     with pytest.raises(ParameterError, match=r"joint 'finger_b_joint' mimics "
-                       r"'finger_a_joint', which moves: lock both or move both"):
+                       r"'finger_a_joint', which moves \(a coupled joint is not a serial "
+                       r"chain\): lock the leader too, or give 'finger_b_joint' a position"):
         read_urdf(path, joints=three)
     desc = read_urdf(path, joints=three, lock={"finger_b_joint": 0.1})
     assert desc.joint_names == tuple(three) and "locked 'finger_b_joint' at 0.1" in desc.notes

@@ -175,7 +175,9 @@ def _lock_positions(robot, lock: dict, moving: set, where: str) -> dict[str, flo
         if j.mimic is not None and j.name in pos and j.name not in lock:
             if j.mimic.joint in moving:
                 raise ParameterError(where, f"joint {j.name!r} mimics {j.mimic.joint!r}, which "
-                                     "moves: lock both or move both", show_value=False)
+                                     "moves (a coupled joint is not a serial chain): lock the "
+                                     f"leader too, or give {j.name!r} a position in lock",
+                                     show_value=False)
             lead = pos.get(j.mimic.joint, 0.0)
             pos[j.name] = (1.0 if j.mimic.multiplier is None else j.mimic.multiplier) * lead \
                 + (0.0 if j.mimic.offset is None else j.mimic.offset)
