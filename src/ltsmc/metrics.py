@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import field, make_dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,15 +46,32 @@ from .metric_defs import (HF_CUTOFF_HZ, SETTLING_BAND, high_frequency_power, ove
                           rise_time, settling_time, sign_change_rate, total_variation_rate)
 from .metric_registry import METRICS, Window
 
-if TYPE_CHECKING:
-    from .trajectory import Trajectory
-
 __all__ = ["StepMetrics", "compute_metrics", "metrics_from_samples", "METRIC_UNITS",
            "METRIC_DESCRIPTIONS", "rise_time", "overshoot_pct", "settling_time",
            "total_variation_rate", "high_frequency_power", "sign_change_rate", "METRIC_FIELDS",
            "HF_CUTOFF_HZ", "SETTLING_BAND"]
 
 Array = NDArray[np.float64]
+
+
+class Recorded(Protocol):
+    """What the metrics read of a recorded batch: a :class:`ltsmc.trajectory.Trajectory`
+    (named by its fields, so that the metrics need not import the recording module, which
+    itself builds :class:`StepMetrics`)."""
+
+    t: Array
+    q: Array
+    q_ref: Array
+    tau: Array
+    diagnostics: dict[str, Array]
+    info: dict[str, Any]
+    control_dt: float
+    metrics: Any
+
+    @property
+    def batch(self) -> int: ...
+
+
 TAU_CHUNK = 64         # runs whose full-rate torque is held at once for the spectra
 LAST_WINDOW_S = 1.0
 
@@ -149,7 +166,7 @@ def _phi_rows(info: dict) -> NDArray[np.float64] | None:
     return None if rows is None else np.asarray(rows, dtype=np.float64)
 
 
-def compute_metrics(traj: Trajectory) -> StepMetrics:
+def compute_metrics(traj: Recorded) -> StepMetrics:
     """All metrics of a batch (see module docstring for definitions).
 
     The metrics the simulator computed from full-rate samples (``traj.metrics``) when it
@@ -174,7 +191,7 @@ def step_levels(ref: Array, last: Array) -> tuple[int, float, float]:
     return k0, y0, dy
 
 
-def metrics_from_samples(traj: Trajectory, batched_spectra: bool = False) -> StepMetrics:
+def metrics_from_samples(traj: Recorded, batched_spectra: bool = False) -> StepMetrics:
     """All metrics from the recorded samples, one run and joint at a time: each metric's
     ``samples`` definition (:data:`ltsmc.metric_registry.METRICS`, with scipy's
     ``periodogram`` and python-control's ``step_info``) on a :class:`Window` of the run,
@@ -194,7 +211,6 @@ def metrics_from_samples(traj: Trajectory, batched_spectra: bool = False) -> Ste
     last = t >= t[-1] - LAST_WINDOW_S - 1e-9 * traj.control_dt
     limit = _torque_limit(traj.info)
     cmd = traj.diagnostics.get("tau_cmd", traj.tau)
-    spectral = [m for m in METRICS if m.group == "spectral"]
     if batched_spectra:
         ks = np.array([step_levels(traj.q_ref[0, :, j], last)[0] for j in range(n_joints)],
                       dtype=np.int64)
@@ -205,7 +221,7 @@ def metrics_from_samples(traj: Trajectory, batched_spectra: bool = False) -> Ste
         wanted = [m for m in METRICS if (m.group != "step" or dy != 0.0)
                   and (m.group != "sliding" or s_all is not None)
                   and (not m.needs_eta or eta_all is not None)
-                  and not (batched_spectra and m in spectral)]
+                  and not (batched_spectra and m.group == "spectral")]
         for b in range(n_runs):
             w = Window(t=tw, y=traj.q[b, k0:, j], y0=y0, yf=y0 + dy, dy=dy, e=e[b, k0:, j],
                        e_last=e[b, last, j], e_end=e[b, -1, j], u=traj.tau[b, k0:, j],

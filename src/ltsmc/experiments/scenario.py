@@ -203,10 +203,7 @@ def controller_class(kind: Any, base_dir: str | None = None) -> type[Controller]
     if ":" in kind and kind.partition(":")[0].endswith(".py"):
         module, _, name = kind.rpartition(":")
         mod = _import_file(_law_file(module, base_dir), kind)
-        cls = getattr(mod, name, None)
-        if cls is None:
-            raise ParameterError("controller.type", f"{Path(module).name} has no {name!r}",
-                                 kind)
+        where = Path(module).name
     elif ":" in kind:
         module, _, name = kind.partition(":")
         added = base_dir is not None and base_dir not in sys.path
@@ -221,9 +218,7 @@ def controller_class(kind: Any, base_dir: str | None = None) -> type[Controller]
         finally:
             if added:
                 sys.path.remove(base_dir)
-        cls = getattr(mod, name, None)
-        if cls is None:
-            raise ParameterError("controller.type", f"module {module!r} has no {name!r}", kind)
+        where = f"module {module!r}"
     else:
         cls = registry.lookup(kind)
         if cls is None:
@@ -231,6 +226,10 @@ def controller_class(kind: Any, base_dir: str | None = None) -> type[Controller]
             raise ParameterError("controller.type", f"must be one of {opts}, "
                                  '"module:ClassName" or an ltsmc.controllers entry point',
                                  kind)
+    if ":" in kind:
+        cls = getattr(mod, name, None)
+        if cls is None:
+            raise ParameterError("controller.type", f"{where} has no {name!r}", kind)
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise ParameterError("controller.type", "must name a subclass of "
                              "ltsmc.controllers.Controller", kind)
