@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ParameterError", "per_joint", "positive", "nonneg", "finite", "choice", "positive_int"]
+__all__ = ["ParameterError", "per_joint", "positive", "nonneg", "finite", "choice", "positive_int",
+           "between"]
 
 
 class ParameterError(ValueError):
@@ -86,6 +87,18 @@ def nonneg(key: str, value: Any) -> float:
     if v < 0:
         raise ParameterError(key, "must be >= 0", value)
     return v
+
+
+def between(lo: float, hi: float):
+    """A check (as :func:`positive`) for a finite number in the open interval ``(lo, hi)``
+    (``hi`` may be ``math.inf``): an exponent's range, say."""
+    def check(key: str, value: Any) -> float:
+        v = finite(key, value)
+        if not lo < v < hi:
+            upper = "inf" if math.isinf(hi) else f"{hi:g}"
+            raise ParameterError(key, f"must be in the open interval ({lo:g}, {upper})", value)
+        return v
+    return check
 
 
 def positive_int(key: str, value: Any, minimum: int = 1) -> int:

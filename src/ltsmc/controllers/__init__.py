@@ -17,6 +17,21 @@ from .computed_torque import ComputedTorque
 from .ltsmc import LTSMC
 from .smc import SMC
 from .super_twisting import SuperTwisting
+from .integral_smc import IntegralSMC
+from .terminal_smc import TerminalSMC
+from .nonsingular_terminal_smc import NonsingularTerminalSMC
+from .fast_terminal_smc import FastTerminalSMC
+from .fixed_time_smc import FixedTimeSMC
+from .twisting_smc import Twisting
+from .quasi_continuous_smc import QuasiContinuous
+from .exponential_reaching_smc import ExponentialReaching
+from .power_rate_smc import PowerRateReaching
+from .fuzzy_smc import FuzzySMC
+from .tde_smc import TDESMC
+from .dob_smc import DOBSMC
 
 __all__ = ["Controller", "ControlOutput", "SMC", "LTSMC", "ComputedTorque", "SuperTwisting",
-           "AdaptiveSMC", "sliding", "interface", "registry"]
+           "AdaptiveSMC", "IntegralSMC", "TerminalSMC", "NonsingularTerminalSMC",
+           "FastTerminalSMC", "FixedTimeSMC", "Twisting", "QuasiContinuous",
+           "ExponentialReaching", "PowerRateReaching", "FuzzySMC", "TDESMC", "DOBSMC",
+           "sliding", "interface", "registry"]

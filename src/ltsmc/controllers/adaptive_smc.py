@@ -76,6 +76,18 @@ class AdaptiveSMC(Controller):
         ("S", "n"), ("V", 1), ("eta", "n"), ("K_hat", "n"))
 
     joint_specific_defaults: ClassVar[tuple[str, ...]] = ("lam",)
+    citation: ClassVar[str] = (
+        "Y.-J. Huang, T.-C. Kuo and S.-H. Chang, \"Adaptive sliding-mode control for "
+        "nonlinear systems with uncertain parameters\", IEEE Trans. Systems, Man, and "
+        "Cybernetics B 38(2), 2008, pp. 534-539 (a switching gain that grows with |s|)")
+    units: ClassVar = {"lam": "1/s", "gamma": "N m s^-1 per rad/s", "phi": "rad/s",
+                       "K0": "N m", "K_max": "N m"}
+    tuning_space: ClassVar = {
+        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
+        "gamma": {"low": 0.1, "high": 1000.0, "log": True},
+        "phi": {"low": 1e-3, "high": 1.0, "log": True},
+        "K0": {"low": 1.0, "high": 300.0, "log": True},
+        "K_max": 400.0}
 
     @classmethod
     def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:

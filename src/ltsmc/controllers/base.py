@@ -26,6 +26,17 @@ __all__ = ["Controller", "ControlOutput"]
 Array = NDArray[np.float64]
 
 
+def width_of(spec: int | str, n: int) -> int:
+    """A declared width resolved for ``n`` joints: a number, ``"n"``, ``"2n"``, ``"2n+1"``."""
+    if not isinstance(spec, str):
+        return int(spec)
+    head, _, tail = spec.replace(" ", "").partition("+")
+    if not head.endswith("n"):
+        return int(spec)
+    k = int(head[:-1]) if head[:-1] else 1
+    return k * n + (int(tail) if tail else 0)
+
+
 class ControlOutput(NamedTuple):
     """Result of one controller step for a batch of B runs."""
 
@@ -64,6 +75,15 @@ class Controller:
     #: fields a scenario file sets from the rest of the scenario (:meth:`scenario_fields`),
     #: not keys of its ``[controller]`` table
     from_scenario: ClassVar[tuple[str, ...]] = ()
+
+    #: the law's source: authors, year, title, venue and the equations it follows
+    #: (``ltsmc laws`` lists it; docs/controllers.md has the law's equations)
+    citation: ClassVar[str] = ""
+    #: unit of each gain, by name (``ltsmc laws NAME``)
+    units: ClassVar[dict[str, str]] = {}
+    #: the law's default search space for ``ltsmc tune``, ``[space.<law>]`` form: a gain's
+    #: ``{min, max, scale}`` (a tuning file's own space replaces it)
+    tuning_space: ClassVar[dict[str, dict]] = {}
 
     #: the diagnostics :meth:`disguised_as` reads (post-step samples of recorded runs)
     disguise_diagnostics: ClassVar[tuple[str, ...]] = ()
@@ -139,7 +159,9 @@ class Controller:
         return sum(w for _, w in self.diagnostic_layout())
 
     def state_width(self) -> int:
-        return self.n if self.state_size == "n" else int(self.state_size)
+        """Rows of the law's state: :attr:`state_size` resolved for this arm (a number,
+        ``"n"``, or ``"<k>n"`` / ``"<k>n+<m>"``, e.g. ``"2n+1"``)."""
+        return width_of(self.state_size, self.n)
 
     def initial_state(self, batch: int) -> Array:
         """Controller memory at t = 0 (zeros unless a law says otherwise), ``(B, n)``."""
@@ -182,16 +204,20 @@ class Controller:
                                      f"[defaults.{law}] in the arm file)", list(value))
 
     def validate_gains(self, law: str, positive: tuple[str, ...] = (),
-                       nonneg: tuple[str, ...] = ()) -> None:
+                       nonneg: tuple[str, ...] = (), scalars: dict | None = None) -> None:
         """For a law's ``__post_init__``: resolve the n-joint defaults (as
-        :meth:`_resolve_joint_defaults`) and check every per-joint gain named in
-        ``positive`` (> 0) or ``nonneg`` (>= 0) as a number or a list of n."""
+        :meth:`_resolve_joint_defaults`), check every per-joint gain named in
+        ``positive`` (> 0) or ``nonneg`` (>= 0) as a number or a list of n, and every
+        shared (width-1) gain in ``scalars`` (``name -> check``, e.g.
+        ``ltsmc._validation.between(0, 1)``) as one number."""
         from .._validation import nonneg as _nonneg, per_joint, positive as _positive
         self._resolve_joint_defaults(law)
         for names, check in ((positive, _positive), (nonneg, _nonneg)):
             for name in names:
                 object.__setattr__(self, name, per_joint(name, getattr(self, name), check,
                                                          n=self.n))
+        for name, check in (scalars or {}).items():
+            object.__setattr__(self, name, check(name, getattr(self, name)))
 
     def split_diagnostics(self, flat: Array) -> dict[str, Array]:
         """Named views of a flat diagnostics array ``(..., n_diag)``."""

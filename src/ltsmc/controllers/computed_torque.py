@@ -43,6 +43,15 @@ class ComputedTorque(Controller):
     #: the gains vector, in order (the law functions index it with these widths)
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = (("Kp", "n"), ("Kv", "n"))
     law_n = staticmethod(computed_torque_law_n)
+    citation: ClassVar[str] = (
+        "J. Y. S. Luh, M. W. Walker and R. P. C. Paul, \"Resolved-acceleration control of "
+        "mechanical manipulators\", IEEE Trans. Automatic Control 25(3), 1980, "
+        "pp. 468-474; M. W. Spong, S. Hutchinson and M. Vidyasagar, Robot Modeling and "
+        "Control, Wiley, 2006, sec. 8.3 (inverse dynamics with PD)")
+    units: ClassVar = {"Kp": "1/s^2", "Kv": "1/s"}
+    tuning_space: ClassVar = {
+        "Kp": {"low": 1.0, "high": 2500.0, "log": True, "per_joint": True},
+        "Kv": {"low": 1.0, "high": 100.0, "log": True, "per_joint": True}}
 
     def __post_init__(self) -> None:
         self._resolve_joint_defaults("computed-torque")

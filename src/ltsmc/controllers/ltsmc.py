@@ -137,6 +137,16 @@ class LTSMC(Controller):
         ("S", "n"), ("V", 1), ("eta", "n"), ("alpha", "n"), ("lambda_tune", "n"))
 
     joint_specific_defaults: ClassVar[tuple[str, ...]] = ("lam",)
+    citation: ClassVar[str] = (
+        "F. Piltan et al., \"Methodology of Robust Linear On-line High Speed Tuning for "
+        "Stable Sliding Mode Controller: Applied to Nonlinear System\" (the paper "
+        "reproduced here), eq. 41, interpreted in experiment-spec sec. 2.2")
+    units: ClassVar = {"lam": "1/s", "K": "N m", "K_D": "N m s/rad", "phi": "rad/s",
+                       "K_alpha": "1/s"}
+    tuning_space: ClassVar = {
+        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
+        "K": {"low": 0.1, "high": 300.0, "log": True, "per_joint": True},
+        "K_alpha": {"low": 0.01, "high": 20.0, "log": True}}
     from_scenario: ClassVar[tuple[str, ...]] = ("step_size",)
 
     @classmethod

@@ -101,6 +101,17 @@ class SMC(Controller):
     diagnostics: ClassVar[tuple[tuple[str, int | str], ...]] = (("S", "n"), ("V", 1), ("eta", "n"))
 
     joint_specific_defaults: ClassVar[tuple[str, ...]] = ("lam",)
+    citation: ClassVar[str] = (
+        "J.-J. E. Slotine and W. Li, Applied Nonlinear Control, Prentice Hall, 1991, "
+        "ch. 7 (eqs. 7.3, 7.19: surface, switching and boundary layer); as the paper's "
+        "SMC, eqs. 14-27 (interpreted in experiment-spec sec. 2.1)")
+    units: ClassVar = {"lam": "1/s", "K": "N m (or rad/s^2)", "K_D": "N m s/rad (or 1/s)",
+                       "phi": "rad/s"}
+    tuning_space: ClassVar = {
+        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
+        "K": {"low": 0.1, "high": 300.0, "log": True, "per_joint": True},
+        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True},
+        "switching": "sat"}
 
     def __post_init__(self) -> None:
         self._resolve_joint_defaults("smc")

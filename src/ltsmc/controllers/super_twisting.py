@@ -71,6 +71,16 @@ class SuperTwisting(Controller):
     diagnostics: ClassVar[tuple[tuple[str, int | str], ...]] = (("S", "n"), ("V", 1), ("z", "n"))
 
     joint_specific_defaults: ClassVar[tuple[str, ...]] = ("lam",)
+    citation: ClassVar[str] = (
+        "A. Levant, \"Sliding order and sliding accuracy in sliding mode control\", "
+        "Int. J. Control 58(6), 1993, pp. 1247-1263 (the super-twisting algorithm); gains "
+        "after A. Levant, \"Robust exact differentiation via sliding mode technique\", "
+        "Automatica 34(3), 1998, pp. 379-384")
+    units: ClassVar = {"lam": "1/s", "k1": "(rad/s)^(1/2)/s", "k2": "rad/s^3"}
+    tuning_space: ClassVar = {
+        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
+        "k1": {"low": 0.1, "high": 100.0, "log": True, "per_joint": True},
+        "k2": {"low": 0.1, "high": 1000.0, "log": True, "per_joint": True}}
 
     def __post_init__(self) -> None:
         self._resolve_joint_defaults("super-twisting")

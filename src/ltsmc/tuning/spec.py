@@ -275,9 +275,16 @@ def parse_tuning(data: dict[str, Any], base_dir: Path | None = None) -> Tuning:
     params, fixed = {}, {}
     for law in laws:
         sp = space.get(law)
+        if sp is None or (isinstance(sp, dict) and set(sp) <= {"type"}):
+            # no table, or one that only names the type: the law's declared search space
+            declared = controller_class(types[law], str(base_dir) if base_dir is not None
+                                        else None).tuning_space
+            sp = {**declared, **(sp or {})}
+            space = {**space, law: sp}
+            data = {**data, "space": space}     # the resolved space is part of the hash
         if not isinstance(sp, dict) or not sp:
-            raise ParameterError(f"space.{law}", "needs the gains to tune (with bounds)",
-                                 show_value=False)
+            raise ParameterError(f"space.{law}", "needs the gains to tune (with bounds); "
+                                 "this law declares no default space", show_value=False)
         ps, fx = [], {}
         for key, spec in sp.items():
             if key == "type":

@@ -1,0 +1,100 @@
+"""Time-delay-estimation SMC: model-free, from the previous sample's torque and
+acceleration (Hsia & Gao 1990; Youcef-Toumi & Ito 1990), with a sliding term::
+
+    S     = lam e + ed
+    H^    = tau_prev - Mbar (qd - qd_prev) / dt       (0 at the first sample)
+    tau   = Mbar (qdd_d + lam ed + K_a sat(S / phi)) + H^
+    Mbar  = m_scale diag M^(0)                        (a constant diagonal inertia)
+
+The arm is ``Mbar qdd + H = tau`` with ``H = (M - Mbar) qdd + N - d`` lumping everything the
+constant ``Mbar`` leaves out — the rest of the inertia, Coriolis, gravity, friction and the
+disturbance; time-delay estimation takes ``H`` from one sample ago, where the torque and the
+acceleration (a backward difference of the measured speed) are known.  The law never reads
+the nominal model's dynamics; ``diag M^(0)`` only sets the scale of ``Mbar``.  With an
+exact estimate the error obeys ``S' = -K_a sat(S/phi)``.  The estimate's error recursion
+is stable when ``||I - M(q)^-1 Mbar|| < 1`` (Hsia & Gao's condition; for one joint
+``0 < Mbar < 2 M``): too large an ``m_scale`` makes the loop oscillate and diverge.
+``tau_prev`` is the law's own previous command (a drive limit it does not know of is not
+in it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from numba.extending import register_jitable
+
+from ..models import Puma560
+from . import _sliding as sl
+from . import interface as li
+from .base import Controller
+
+
+@register_jitable(**sl.JIT)
+def tde_smc_law_n(c, g, m, d, lanes):
+    """TDE-SMC (the law interface): ``H^ = tau_prev - Mbar (qd - qd_prev) / dt``,
+    ``tau = Mbar (qdd_d + lam ed + K_a sat(S/phi)) + H^``; no model call."""
+    n = c.n
+    for i in range(n):
+        for l in lanes:
+            first = 1.0 - c.st[2 * n, l]
+            e = c.r[i] - c.q[i, l]
+            ed = c.rd[i] - c.qd[i, l]
+            lam = g.lam[i, l]
+            s = lam * e + ed
+            mb = g.Mbar[i, l]
+            h = (1.0 - first) * (c.st[i, l] - mb * (c.qd[i, l] - c.st[n + i, l]) / c.dt)
+            u = c.rdd[i] + lam * ed + g.K_a[i, l] * li.switch(li.SAT, s, g.phi[i, l], False)
+            tau = mb * u + h
+            c.tau[i, l] = tau
+            c.sn[i, l] = tau
+            c.sn[n + i, l] = c.qd[i, l]
+            d.S[i, l] = s
+            d.H[i, l] = h
+    for l in lanes:
+        c.sn[2 * n, l] = 1.0 + 0.0 * c.st[2 * n, l]
+
+
+@dataclass(frozen=True)
+class TDESMC(Controller):
+    """Time-delay-estimation SMC: model-free; ``m_scale`` sets the constant inertia."""
+
+    lam: tuple[float, ...] = (5.0, 5.0, 5.0)
+    K_a: tuple[float, ...] = (20.0, 20.0, 20.0)
+    phi: tuple[float, ...] = (0.05, 0.05, 0.05)
+    m_scale: tuple[float, ...] = (0.5, 0.5, 0.5)
+    model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
+
+    gains: ClassVar = (("lam", "n"), ("K_a", "n"), ("phi", "n"), ("Mbar", "n"))
+    law_n = staticmethod(tde_smc_law_n)
+    state_size: ClassVar = "2n+1"
+    diagnostics: ClassVar = (("S", "n"), ("H", "n"))
+    citation: ClassVar[str] = (
+        "T. C. Hsia and L. S. Gao, \"Robot manipulator control using decentralized linear "
+        "time-invariant time-delayed joint controllers\", Proc. IEEE ICRA, 1990, "
+        "pp. 2070-2075; K. Youcef-Toumi and O. Ito, \"A time delay controller for systems "
+        "with unknown dynamics\", ASME J. Dyn. Syst. Meas. Control 112(1), 1990, "
+        "pp. 133-142 (H^(t) = tau(t - L) - Mbar qdd(t - L))")
+    units: ClassVar = {"lam": "1/s", "K_a": "rad/s^2", "phi": "rad/s", "m_scale": "1",
+                       "Mbar": "kg m^2"}
+    tuning_space: ClassVar = {
+        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
+        "K_a": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
+        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True},
+        "m_scale": {"low": 0.05, "high": 1.5, "log": True, "per_joint": True}}
+
+    @classmethod
+    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
+        """Always ``phi`` (the law saturates ``S / phi``)."""
+        return tuple(gains["phi"])
+
+    @property
+    def Mbar(self) -> tuple[float, ...]:
+        """The constant inertia, ``m_scale diag M^(0)`` of the nominal model, kg m^2."""
+        m0 = np.diag(np.asarray(self.model.mass_matrix(np.zeros(self.n)), dtype=float))
+        return tuple(float(s * v) for s, v in zip(self.m_scale, m0))
+
+    def __post_init__(self) -> None:
+        self.validate_gains("tde-smc", positive=("lam", "K_a", "phi", "m_scale"))
