@@ -140,9 +140,10 @@ class LTSMC(Controller):
     citation: ClassVar[str] = (
         "F. Piltan et al., \"Methodology of Robust Linear On-line High Speed Tuning for "
         "Stable Sliding Mode Controller: Applied to Nonlinear System\" (the paper "
-        "reproduced here), eq. 41, interpreted in experiment-spec sec. 2.2")
+        "reproduced here; 2012 or later, its newest references being of 2012), eq. 41, "
+        "interpreted in experiment-spec sec. 2.2")
     units: ClassVar = {"lam": "1/s", "K": "N m", "K_D": "N m s/rad", "phi": "rad/s",
-                       "K_alpha": "1/s"}
+                       "K_alpha": "1/s", "alpha_bounds": "1", "step_size": "rad"}
     tuning_space: ClassVar = {
         "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
         "K": {"low": 0.1, "high": 300.0, "log": True, "per_joint": True},
