@@ -243,3 +243,73 @@ def test_every_shipped_law_cites_its_source_and_declares_units_and_a_space(name)
     assert set(cls.units) >= (declared & settable)
     assert set(cls.tuning_space) <= settable
     assert cls.__doc__ and cls.__module__.startswith("ltsmc.controllers.")
+
+
+# ------------------------------------------------------------------- every arm, defaults
+def _in_range_step(arm):
+    """A step from the middle of every joint's range by a fifth of its half-width."""
+    lo, hi = np.array([l.qlim for l in arm.description.links]).T
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
+    n = arm.n
+    return Step(initial=tuple(mid), final=tuple(mid + 0.2 * half), time=0.5, joints=n), \
+        0.2 * half
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("arm_name", ["planar-2", "puma560-6", "panda"])
+@pytest.mark.parametrize("name", sorted(registry.shipped()))
+def test_every_law_converges_with_its_defaults_on_every_shipped_arm(name, arm_name):
+    """The done-when of the family: each shipped law with its defaults (class defaults, or
+    the arm file's [defaults]) settles a step inside the joints' ranges, no disturbance."""
+    from ltsmc import arms
+    arm = arms.load(arm_name)
+    ref, size = _in_range_step(arm)
+    cls = registry.shipped()[name]
+    kw = {"step_size": tuple(size)} if "step_size" in {f for f in cls.from_scenario} else {}
+    tr = simulate(cls(model=arm, **kw), ref, duration=6.0, metrics=False)
+    assert (np.abs(tr.e[0, -1]) <= 0.02 * size).all(), np.abs(tr.e[0, -1]) / size
+
+
+@pytest.mark.parametrize("name", sorted(set(registry.shipped()) - {
+    "smc", "ltsmc", "computed-torque", "super-twisting", "adaptive-smc"}))
+def test_each_new_law_is_the_same_in_the_compiled_engine_and_numpy_on_an_arm(name):
+    """The compiled n-joint kernel and the numpy loop run the law's one function."""
+    from ltsmc import arms
+    arm = arms.load("planar-2")
+    cls = registry.shipped()[name]
+    kw = dict(duration=0.3, batch=2, disturbance=BandLimitedWhiteNoise(rms=0.5), seed=3,
+              reference=Step(final=(1.0, 0.5), time=0.1, joints=2), metrics=False)
+    a = simulate(cls(model=arm), engine_name="reference", **kw)
+    b = simulate(cls(model=arm), **kw)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.tau, b.tau)
+    for k in a.diagnostics:
+        np.testing.assert_array_equal(a.diagnostics[k], b.diagnostics[k])
+
+
+def test_ltsmc_laws_lists_every_law_with_its_source_and_shows_one(capsys):
+    from ltsmc.cli import main
+    assert len(registry.shipped()) >= 15
+    assert main(["laws"]) == 0
+    out = capsys.readouterr().out
+    for name, cls in registry.shipped().items():
+        assert f"\n{name} " in "\n" + out and cls.citation.split(",")[0] in out
+    assert f"{len(registry.shipped())} laws" in out
+    assert main(["laws", "twisting"]) == 0
+    page = capsys.readouterr().out
+    for part in ("r1", "rad/s^3", "default on panda", "tuned in 1 .. 5000", "equations:",
+                 "Levant"):
+        assert part in page
+    assert main(["laws", "no-such-law"]) == 2
+    assert capsys.readouterr().err.startswith("error: law: not a registered law")
+
+
+def test_a_tuning_without_a_space_table_tunes_the_laws_declared_space():
+    from ltsmc.tuning.spec import parse_tuning
+    data = {"name": "t", "base": "paper-smc-noise", "tune": {"laws": ["twisting", "tde-smc"],
+            "budget": 16, "population": 8}, "objective": {"itae": 1.0},
+            "space": {"tde-smc": {"type": "tde-smc"}}}
+    tu = parse_tuning(data)
+    assert [p.key for p in tu.params["twisting"]] == list(Twisting.tuning_space)
+    assert [p.key for p in tu.params["tde-smc"]] == list(TDESMC.tuning_space)
+    assert tu.table["space"]["twisting"] == Twisting.tuning_space      # hashed as resolved

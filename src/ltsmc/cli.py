@@ -133,6 +133,18 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_laws(args: argparse.Namespace) -> int:
+    from .controllers.catalogue import law_list, law_page
+    if args.name:
+        sys.stdout.write(law_page(args.name))
+    elif args.json:
+        from .controllers.catalogue import law_rows
+        print(json.dumps(law_rows(), indent=1))
+    else:
+        sys.stdout.write(law_list())
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments.reproduce import reproduce
 
@@ -261,6 +273,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("action", choices=("list", "show"))
     s.add_argument("name", nargs="?", help="scenario name (for show)")
     s.set_defaults(func=_cmd_scenarios)
+
+    lw = sub.add_parser("laws", help="list the control laws (shipped and installed), or "
+                        "show one: gains, units, defaults per arm, search space, equations")
+    lw.add_argument("name", nargs="?", help="a law's type name (as in [controller] type)")
+    lw.add_argument("--json", action="store_true", help="the list as JSON")
+    lw.set_defaults(func=_cmd_laws)
 
     rp = sub.add_parser("reproduce", help="run the paper's experiment and write the report",
                         description="Run the paper's four scenarios and the sensitivity runs, "

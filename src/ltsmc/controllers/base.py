@@ -72,6 +72,10 @@ class Controller:
     #: and (later) the tuner's bounds derive from it
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = ()
 
+    #: per-joint fields that are not gains of the law function (a gain derives from them,
+    #: as TDE-SMC's ``Mbar`` from ``m_scale``): their defaults spread to n joints too
+    per_joint_keys: ClassVar[tuple[str, ...]] = ()
+
     #: fields a scenario file sets from the rest of the scenario (:meth:`scenario_fields`),
     #: not keys of its ``[controller]`` table
     from_scenario: ClassVar[tuple[str, ...]] = ()
@@ -189,7 +193,7 @@ class Controller:
         from dataclasses import fields
         arm_defaults = getattr(getattr(self.model, "description", None), "defaults", {})
         given = {**arm_defaults.get("all", {}), **arm_defaults.get(law, {})}
-        per_joint = {name for name, w in self.gains if w == "n"}
+        per_joint = {name for name, w in self.gains if w == "n"} | set(self.per_joint_keys)
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name not in per_joint or value is not f.default:

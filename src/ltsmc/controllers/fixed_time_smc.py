@@ -45,7 +45,8 @@ def fixed_time_smc_law_n(c, g, m, d, lanes):
             x = np.abs(s)
             m.S[i, l] = s
             m.A[i, l] = c.rdd[i] + lam * ed
-            m.RB[i, l] = ((g.k1[i, l] * x ** a[l] + g.k2[i, l] * x ** b[l]) * np.sign(s)
+            m.RB[i, l] = ((g.k1[i, l] * li.power(x, a[l])
+                           + g.k2[i, l] * li.power(x, b[l])) * np.sign(s)
                           + g.K_a[i, l] * li.switch(li.SAT, s, g.phi[i, l], False))
     li.sliding_output(m, c, g.K_a, 1, d.S, d.V, d.eta, lanes)
 

@@ -28,16 +28,17 @@ the paper's PUMA (the explicit model, ``m.kind == EXPLICIT``) and on any arm (RN
 
 from __future__ import annotations
 
+import math
 from collections import namedtuple
 from typing import NamedTuple
 
 import numpy as np
-from numba.extending import register_jitable
+from numba.extending import overload, register_jitable
 
 from ..arms import _rbd as R
 from ..models import _puma560_formulas as F
 
-__all__ = ["Context", "Model", "SIGN", "SAT", "TANH", "EXPLICIT", "switch",
+__all__ = ["Context", "Model", "SIGN", "SAT", "TANH", "EXPLICIT", "switch", "power",
            "integrate_error", "model_torque", "mass_matrix", "lyapunov", "sliding_output",
            "named_rows", "is_lanes_law", "nominal", "friction_flag"]
 
@@ -96,6 +97,21 @@ def _switch(code, s, phi, allow_tanh):
 
 
 switch = _switch
+
+
+_math_pow = np.frompyfunc(math.pow, 2, 1)
+
+
+def power(x, p):
+    """``x ** p`` for ``x >= 0`` and a fractional ``p``, the same to the last bit in numpy
+    and in the compiled engine: both are the C library's ``pow`` (numpy's own vectorised
+    power differs from it by an ulp on some machines, which would part the two engines)."""
+    return np.asarray(_math_pow(x, p), dtype=np.float64)
+
+
+@overload(power, jit_options=JIT)
+def _power_compiled(x, p):
+    return lambda x, p: x ** p
 
 
 @register_jitable(**JIT)

@@ -40,9 +40,9 @@ def nonsingular_terminal_smc_law_n(c, g, m, d, lanes):
             beta = g.beta[i, l]
             a = np.abs(ed)
             sg = np.sign(ed)
-            s = e + a ** gamma[l] * sg / beta
+            s = e + li.power(a, gamma[l]) * sg / beta
             m.S[i, l] = s
-            m.A[i, l] = c.rdd[i] + beta / gamma[l] * a ** (2.0 - gamma[l]) * sg
+            m.A[i, l] = c.rdd[i] + beta / gamma[l] * li.power(a, 2.0 - gamma[l]) * sg
             m.RB[i, l] = g.K_a[i, l] * li.switch(li.SAT, s, g.phi[i, l], False)
     li.sliding_output(m, c, g.K_a, 1, d.S, d.V, d.eta, lanes)
 

@@ -40,7 +40,7 @@ def power_rate_law_n(c, g, m, d, lanes):
             s = lam * e + ed
             m.S[i, l] = s
             m.A[i, l] = c.rdd[i] + lam * ed
-            m.RB[i, l] = g.k[i, l] * np.abs(s) ** alpha[l] * np.sign(s)
+            m.RB[i, l] = g.k[i, l] * li.power(np.abs(s), alpha[l]) * np.sign(s)
             d.S[i, l] = s
     li.model_torque(m, c, 1, lanes)
     li.mass_matrix(m, lanes)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 from importlib.metadata import EntryPoint, entry_points
 
-__all__ = ["GROUP", "shipped", "lookup"]
+__all__ = ["GROUP", "shipped", "lookup", "installed"]
 
 #: the entry-point group of control laws
 GROUP = "ltsmc.controllers"
@@ -51,3 +51,16 @@ def lookup(name: str) -> type | None:
         if ep.name == name and not _is_ltsmc(ep):
             return ep.load()
     return None
+
+
+def installed() -> dict[str, tuple[type, str]]:
+    """``name -> (class, distribution)`` of every law registered in the group: ltsmc's own
+    (sorted by name), then other installed packages' (a name ltsmc already has is skipped,
+    as :func:`lookup` would never reach it)."""
+    out: dict[str, tuple[type, str]] = {k: (v, "ltsmc") for k, v in shipped().items()}
+    for ep in sorted(entry_points(group=GROUP), key=lambda e: e.name):
+        if ep.name in out or _is_ltsmc(ep):
+            continue
+        dist = getattr(getattr(ep, "dist", None), "name", "?")
+        out[ep.name] = (ep.load(), dist)
+    return out

@@ -13,7 +13,11 @@ acceleration (a backward difference of the measured speed) are known.  The law n
 the nominal model's dynamics; ``diag M^(0)`` only sets the scale of ``Mbar``.  With an
 exact estimate the error obeys ``S' = -K_a sat(S/phi)``.  The estimate's error recursion
 is stable when ``||I - M(q)^-1 Mbar|| < 1`` (Hsia & Gao's condition; for one joint
-``0 < Mbar < 2 M``): too large an ``m_scale`` makes the loop oscillate and diverge.
+``0 < Mbar < 2 M``): too large an ``m_scale`` makes the loop oscillate and diverge.  The
+default ``m_scale = 0.1`` meets it on every shipped arm over its joint ranges (largest
+eigenvalue modulus of ``I - M^-1 Mbar`` over 200 random poses: planar-2 0.95, puma560-6 0.93,
+panda 0.997); 0.5 breaks it on planar-2 (3.3) and the Panda (4.3), where ``M(0)`` is the
+arm stretched out and ``M`` shrinks elsewhere.
 ``tau_prev`` is the law's own previous command (a drive limit it does not know of is not
 in it).
 """
@@ -64,12 +68,13 @@ class TDESMC(Controller):
     lam: tuple[float, ...] = (5.0, 5.0, 5.0)
     K_a: tuple[float, ...] = (20.0, 20.0, 20.0)
     phi: tuple[float, ...] = (0.05, 0.05, 0.05)
-    m_scale: tuple[float, ...] = (0.5, 0.5, 0.5)
+    m_scale: tuple[float, ...] = (0.1, 0.1, 0.1)
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     gains: ClassVar = (("lam", "n"), ("K_a", "n"), ("phi", "n"), ("Mbar", "n"))
     law_n = staticmethod(tde_smc_law_n)
     state_size: ClassVar = "2n+1"
+    per_joint_keys: ClassVar = ("m_scale",)
     diagnostics: ClassVar = (("S", "n"), ("H", "n"))
     citation: ClassVar[str] = (
         "T. C. Hsia and L. S. Gao, \"Robot manipulator control using decentralized linear "

@@ -32,8 +32,8 @@ def terminal_terms(e, ed, beta, gamma, eps):
     """``(beta |e|^gamma sign(e), beta gamma max(|e|, eps)^(gamma - 1) ed)``: the terminal
     part of the surface and its time derivative (the singular factor bounded by ``eps``)."""
     a = np.abs(e)
-    return (beta * a ** gamma * np.sign(e),
-            beta * gamma * np.maximum(a, eps) ** (gamma - 1.0) * ed)
+    return (beta * li.power(a, gamma) * np.sign(e),
+            beta * gamma * li.power(np.maximum(a, eps), gamma - 1.0) * ed)
 
 
 @register_jitable(**sl.JIT)
