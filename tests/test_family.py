@@ -32,11 +32,15 @@ def _first(mask):
     return int(idx[0]) if idx.size else None
 
 
-def _surface_convergence(tr, j, s_tol, e_tol):
+def _surface_convergence(tr, j, s_tol, e_tol, phi):
     """(e at the first sample after the step with |S| <= s_tol, seconds from there until
-    |e| <= e_tol) on joint j."""
+    |e| <= e_tol) on joint j; and the check that the law's equivalent control is the
+    surface's own derivative: 0.1 s after reaching, the switching term holds only the
+    sampling error, |S| < 5 % of the layer (a wrong term leaves S offset by phi x the
+    mismatch / K_a)."""
     S, e = tr.diagnostics["S"][0, :, j], tr.e[0, :, j]
     r = STEP_ROW + _first(np.abs(S[STEP_ROW:]) <= s_tol)
+    assert np.abs(S[r + 100:]).max() < 0.05 * phi
     k = r + _first(np.abs(e[r:]) <= e_tol)
     return e[r], (k - r) * (tr.t[1] - tr.t[0])
 
@@ -47,7 +51,7 @@ def test_terminal_surface_reaches_zero_error_at_its_finite_time(j):
     """On S = 0, ed = -beta |e|^gamma sign e reaches e = 0 at |e_r|^(1-gamma) / (beta
     (1 - gamma)) (Man et al.); a linear surface would take for ever."""
     law = TerminalSMC(beta=2.0, gamma=0.6, K_a=20.0, phi=0.02)
-    e_r, t = _surface_convergence(_run(law, duration=8.0), j, 0.05, 1e-6)
+    e_r, t = _surface_convergence(_run(law, duration=8.0), j, 0.05, 1e-6, 0.02)
     expected = abs(e_r) ** 0.4 / (2.0 * 0.4) - 1e-6 ** 0.4 / (2.0 * 0.4)
     assert t == pytest.approx(expected, rel=0.03)
 
@@ -56,7 +60,7 @@ def test_terminal_surface_reaches_zero_error_at_its_finite_time(j):
 def test_fast_terminal_surface_time_and_it_is_sooner_than_terminal(j):
     """t_s = ln((alpha |e_r|^(1-gamma) + beta) / beta) / (alpha (1 - gamma)) (Yu & Man)."""
     fast = FastTerminalSMC(alpha=2.0, beta=2.0, gamma=0.6, K_a=20.0, phi=0.02)
-    e_r, t = _surface_convergence(_run(fast), j, 0.05, 1e-6)
+    e_r, t = _surface_convergence(_run(fast), j, 0.05, 1e-6, 0.02)
     g1 = 0.4
 
     def t_to(x):
@@ -64,7 +68,7 @@ def test_fast_terminal_surface_time_and_it_is_sooner_than_terminal(j):
     assert t == pytest.approx(t_to(abs(e_r)) - t_to(1e-6), rel=0.03)
     _, t_terminal = _surface_convergence(
         _run(TerminalSMC(beta=2.0, gamma=0.6, K_a=20.0, phi=0.02), duration=8.0), j, 0.05,
-        1e-6)
+        1e-6, 0.02)
     assert t < 0.7 * t_terminal
 
 
@@ -78,7 +82,7 @@ def test_nonsingular_terminal_surface_time(j):
     e_r = tr.e[0, STEP_ROW + _first(np.abs(S[STEP_ROW:]) <= 0.005), j]
     # S' vanishes with ed (the price of the nonsingular form): near e = 0 the last
     # micro-radians are held by the layer, so the time is taken to 1e-3 of e_r
-    e_r, t = _surface_convergence(tr, j, 0.005, 1e-3 * abs(e_r))
+    e_r, t = _surface_convergence(tr, j, 0.005, 1e-3 * abs(e_r), 0.05)
     rho = 0.6
 
     def t_to(x):
@@ -217,6 +221,11 @@ def test_time_delay_estimation_needs_hsias_condition():
     with no model); Mbar well above it makes the loop diverge."""
     good = _run(TDESMC(m_scale=0.5), disturbance=NOISE, seed=1)
     assert np.abs(good.e[0, -1]).max() < 1e-3
+    # at rest the estimate is the whole load (gravity): no offset is left to the sliding term
+    quiet = _run(TDESMC(m_scale=0.5))
+    assert np.abs(quiet.diagnostics["S"][0, -1]).max() < 1e-9
+    np.testing.assert_allclose(quiet.diagnostics["H"][0, -1], quiet.tau[0, -1], atol=1e-6)
+    assert np.abs(quiet.tau[0, -1]).max() > 1.0                # there is a load to carry
     with pytest.raises(SimulationError):
         _run(TDESMC(m_scale=4.0))
 
