@@ -448,3 +448,57 @@ def test_a_bad_sweep_names_the_key(tuning_dir, sweep, msg):
     (tuning_dir / "s.toml").write_text(TUNE.replace("seed = 1\n", f"seed = 1\nsweep = {sweep}\n"))
     with pytest.raises(ParameterError, match=msg.replace("[", r"\[")):
         load_tuning(tuning_dir / "s.toml")
+
+
+def _member(name, laws):
+    return f"""name = "{name}"
+base = "base.toml"
+[tune]
+laws = {laws!r}
+budget = 8
+population = 4
+seeds = 2
+eval_seeds = 4
+seed = 2
+restarts = 2
+[objective]
+itae = 1.0
+tv_per_s = 1e-4
+""".replace("'", '"')
+
+
+def test_a_suite_runs_its_tunings_and_ranks_the_laws_of_each(tuning_dir):
+    """A benchmark (``[suite] tunings``) runs each member as ``ltsmc tune`` would, in its own
+    folder, with the laws' declared spaces, and writes one leaderboard per member: the laws
+    ranked by their mean objective on the evaluation runs, each paired against the best."""
+    from ltsmc.cli import main
+    from ltsmc.tuning.suite import run_suite
+    (tuning_dir / "a.toml").write_text(_member("a", ["smc", "twisting"]))
+    (tuning_dir / "b.toml").write_text(_member("b", ["dob-smc", "fuzzy-smc"]))
+    (tuning_dir / "s.toml").write_text('name = "s"\n[suite]\ntunings = ["a.toml", "b.toml"]\n')
+    rep = run_suite(tuning_dir / "s.toml", tuning_dir / "out", quiet=True)
+    for member, laws in (("a", {"smc", "twisting"}), ("b", {"dob-smc", "fuzzy-smc"})):
+        assert (tuning_dir / "out" / member / "summary.md").is_file()
+        rows = rep["leaderboards"][member]
+        assert {r["law"] for r in rows} == laws
+        assert rows[0]["objective"] <= rows[1]["objective"] and rows[0]["vs_best"] is None
+        vs = rows[1]["vs_best"]
+        assert vs["ci_lo"] <= vs["mean_diff"] <= vs["ci_hi"]
+        assert rows[1]["indistinguishable"] == (vs["ci_lo"] <= 0 <= vs["ci_hi"])
+        assert rows[0]["ci_lo"] <= rows[0]["objective"] <= rows[0]["ci_hi"]
+    md = (tuning_dir / "out" / "benchmark.md").read_text()
+    assert "## a (base" in md and "vs best" in md and "a-fronts.png" in md
+    assert len((tuning_dir / "out" / "leaderboard.csv").read_text().splitlines()) == 5
+    # the command: the same suite again resumes from the stores and prints each leader
+    assert main(["tune", str(tuning_dir / "s.toml"), "--out", str(tuning_dir / "out"),
+                 "--resume", "--quiet"]) == 0
+
+
+def test_a_bad_suite_names_the_key(tuning_dir):
+    from ltsmc.tuning.suite import load_suite
+    (tuning_dir / "s.toml").write_text('name = "s"\n[suite]\ntunings = []\n')
+    with pytest.raises(ParameterError, match="suite.tunings"):
+        load_suite(tuning_dir / "s.toml")
+    (tuning_dir / "s.toml").write_text('name = "s"\n[suite]\ntunings = ["nope.toml"]\n')
+    with pytest.raises(ParameterError, match="suite.tunings: no such tuning"):
+        load_suite(tuning_dir / "s.toml")

@@ -154,6 +154,16 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     from .tuning.run import run_tuning
+    from .tuning.suite import is_suite, run_suite
+    if is_suite(args.tuning):
+        rep = run_suite(args.tuning, args.out, resume=args.resume, quiet=args.quiet,
+                        scheduler=args.scheduler)
+        for name, rows in rep["leaderboards"].items():
+            print(f"{name}: " + ", ".join(f"{i}. {row['law']}" for i, row in
+                                          enumerate(rows[:3], 1)) + " ...")
+        print(f"wrote {rep['out']}/ (one tuning per member, benchmark.md/html, "
+              f"leaderboard.csv, benchmark.json) in {rep['wall_s']:.1f} s")
+        return 0
     rep = run_tuning(args.tuning, args.out, resume=args.resume, quiet=args.quiet,
                      scheduler=args.scheduler)
     for w, r in (rep["sweep"].items() if "sweep" in rep else [(None, rep)]):

@@ -5,14 +5,16 @@ Run from the repository root with the code whose results are to be pinned::
     python tests/golden/make_golden.py                 # rewrite the whole file
     python tests/golden/make_golden.py --append NAME   # pin a newly shipped scenario
     python tests/golden/make_golden.py --repin NAME "why"   # pin one case anew
+    python tests/golden/make_golden.py --append-law TYPE  # pin a newly shipped law
 
 Each case is a shipped scenario (optionally with dotted-key changes), simulated for the
 listed runs with the reference (numpy) engine; the file keeps q, qd and tau of every
 run at the named times, with 17 significant digits.  ``tests/test_golden.py`` compares
 both engines of the current code against it.
 
-Scenarios shipped after the pin (cases with an ``added_at`` commit) were appended with the
-reference engine of that commit (``--append``), so that they too are pinned from then on;
+Scenarios and laws shipped after the pin (cases with an ``added_at`` commit) were appended
+with the reference engine of that commit (``--append``, ``--append-law``: the paper's noisy
+experiment under the law's defaults), so that they too are pinned from then on;
 the cases pinned first keep the values of the commit named at the top of the file.  A case
 pinned anew (``--repin``, only for a reason that is not a change of result: e.g. inputs
 that depended on the machine) keeps its ``repinned_at`` commit and the reason.  A
@@ -99,6 +101,13 @@ def main(argv: list[str]) -> None:
         out["cases"][name] = {**keep, **pin(old["base"], old["changes"], old["runs"]),
                               "repinned_at": _commit(), "repin_reason": why}
         print(name, flush=True)
+    elif argv[:1] == ["--append-law"]:
+        out = json.loads(path.read_text())
+        for law in argv[1:]:         # the paper's noisy experiment under the new law
+            out["cases"][f"{law}-noise"] = {
+                **pin("paper-smc-noise", {"controller.type": law}, [0, 1]),
+                "added_at": _commit()}
+            print(law, flush=True)
     elif argv[:1] == ["--append"]:
         out = json.loads(path.read_text())
         for name in argv[1:]:
