@@ -37,6 +37,17 @@ def validate_sliding_gains(obj) -> None:
     choice("integral", obj.integral, tuple(INTEGRAL))
 
 
+def log_range(low: float, high: float, per_joint: bool = True) -> dict:
+    """A gain's search range for a law's ``tuning_space``, log scale (``[space]`` form)."""
+    return {"low": low, "high": high, "log": True, "per_joint": per_joint}
+
+
+#: the search ranges the sliding laws share: surface slope (1/s), switching gain in
+#: acceleration units (rad/s^2), boundary layer (rad/s)
+LAM_RANGE, KA_RANGE, PHI_RANGE = log_range(0.5, 50.0), log_range(0.1, 500.0), \
+    log_range(1e-3, 1.0)
+
+
 psi = _li.switch                    # switching function (SIGN, SAT, TANH)
 integrate_error = _li.integrate_error
 

@@ -71,6 +71,7 @@ class AdaptiveSMC(Controller):
     gains: ClassVar[tuple[tuple[str, int | str], ...]] = (
         ("lam", "n"), ("gamma", "n"), ("phi", "n"), ("K0", "n"), ("K_max", "n"))
     law_n = staticmethod(adaptive_smc_law_n)
+    layer_always: ClassVar = True
     state_size: ClassVar[int | str] = "n"
     diagnostics: ClassVar[tuple[tuple[str, int | str], ...]] = (
         ("S", "n"), ("V", 1), ("eta", "n"), ("K_hat", "n"))
@@ -83,16 +84,12 @@ class AdaptiveSMC(Controller):
     units: ClassVar = {"lam": "1/s", "gamma": "N m s^-1 per rad/s", "phi": "rad/s",
                        "K0": "N m", "K_max": "N m"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
+        "lam": sl.LAM_RANGE,
         "gamma": {"low": 0.1, "high": 1000.0, "log": True},
         "phi": {"low": 1e-3, "high": 1.0, "log": True},
         "K0": {"low": 1.0, "high": 300.0, "log": True},
         "K_max": 400.0}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi``: the law saturates ``S / phi`` and adapts outside it."""
-        return tuple(gains["phi"])
 
     def __post_init__(self) -> None:
         self._resolve_joint_defaults("adaptive-smc")

@@ -137,12 +137,16 @@ class Controller:
         """Whether the options reach a ``tanh`` (the engine cannot vectorise those)."""
         return False
 
+    #: whether the law always saturates ``S / phi`` (no switching option): its boundary
+    #: layer is then ``phi`` whatever the other gains
+    layer_always: ClassVar[bool] = False
+
     @classmethod
     def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
         """The boundary layer ``phi`` of the reaching-time metric for a law with these
-        gains (``describe()``'s dict), or None when the law has none: by default ``phi``
-        under sat or tanh switching, none under sign."""
-        if gains.get("switching") in ("sat", "tanh") and "phi" in gains:
+        gains (``describe()``'s dict), or None when the law has none: ``phi`` under sat or
+        tanh switching or when :attr:`layer_always`, none under sign."""
+        if "phi" in gains and (cls.layer_always or gains.get("switching") in ("sat", "tanh")):
             return tuple(gains["phi"])
         return None
 

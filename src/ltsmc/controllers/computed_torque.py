@@ -50,8 +50,8 @@ class ComputedTorque(Controller):
         "Control, Wiley, 2006, sec. 8.3 (inverse dynamics with PD)")
     units: ClassVar = {"Kp": "1/s^2", "Kv": "1/s"}
     tuning_space: ClassVar = {
-        "Kp": {"low": 1.0, "high": 2500.0, "log": True, "per_joint": True},
-        "Kv": {"low": 1.0, "high": 100.0, "log": True, "per_joint": True}}
+        "Kp": sl.log_range(1.0, 2500.0),
+        "Kv": sl.log_range(1.0, 100.0)}
 
     def __post_init__(self) -> None:
         self._resolve_joint_defaults("computed-torque")

@@ -68,6 +68,7 @@ class DOBSMC(Controller):
 
     gains: ClassVar = (("lam", "n"), ("K_a", "n"), ("phi", "n"), ("L", "n"))
     law_n = staticmethod(dob_smc_law_n)
+    layer_always: ClassVar = True
     state_size: ClassVar = "n+1"
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"), ("delta_hat", "n"))
     citation: ClassVar[str] = (
@@ -78,15 +79,11 @@ class DOBSMC(Controller):
         "pp. 160-169")
     units: ClassVar = {"lam": "1/s", "K_a": "rad/s^2", "phi": "rad/s", "L": "1/s"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "K_a": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True},
-        "L": {"low": 0.5, "high": 500.0, "log": True, "per_joint": True}}
+        "lam": sl.LAM_RANGE,
+        "K_a": sl.KA_RANGE,
+        "phi": sl.PHI_RANGE,
+        "L": sl.log_range(0.5, 500.0)}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the law saturates ``S / phi``)."""
-        return tuple(gains["phi"])
 
     def __post_init__(self) -> None:
         self.validate_gains("dob-smc", positive=("lam", "K_a", "phi", "L"))

@@ -53,6 +53,7 @@ class ExponentialReaching(Controller):
 
     gains: ClassVar = (("lam", "n"), ("eps", "n"), ("k", "n"), ("phi", "n"))
     law_n = staticmethod(exponential_reaching_law_n)
+    layer_always: ClassVar = True
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"))
     citation: ClassVar[str] = (
         "W. Gao and J. C. Hung, \"Variable structure control of nonlinear systems: a new "
@@ -60,15 +61,11 @@ class ExponentialReaching(Controller):
         "exponential reaching law s' = -eps sgn(s) - k s)")
     units: ClassVar = {"lam": "1/s", "eps": "rad/s^2", "k": "1/s", "phi": "rad/s"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "eps": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
-        "k": {"low": 0.1, "high": 100.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True}}
+        "lam": sl.LAM_RANGE,
+        "eps": sl.log_range(0.1, 500.0),
+        "k": sl.log_range(0.1, 100.0),
+        "phi": sl.PHI_RANGE}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the law saturates ``S / phi``)."""
-        return tuple(gains["phi"])
 
     def __post_init__(self) -> None:
         self.validate_gains("exponential-reaching", positive=("lam", "eps", "k", "phi"))

@@ -59,6 +59,7 @@ class FastTerminalSMC(Controller):
     gains: ClassVar = (("alpha", "n"), ("beta", "n"), ("gamma", 1), ("K_a", "n"),
                        ("phi", "n"), ("eps", 1))
     law_n = staticmethod(fast_terminal_smc_law_n)
+    layer_always: ClassVar = True
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"))
     citation: ClassVar[str] = (
         "X. Yu and Z. Man, \"Fast terminal sliding-mode control design for nonlinear "
@@ -67,16 +68,12 @@ class FastTerminalSMC(Controller):
     units: ClassVar = {"alpha": "1/s", "beta": "rad^(1-gamma)/s", "gamma": "1",
                        "K_a": "rad/s^2", "phi": "rad/s", "eps": "rad"}
     tuning_space: ClassVar = {
-        "alpha": {"low": 0.1, "high": 50.0, "log": True, "per_joint": True},
-        "beta": {"low": 0.1, "high": 50.0, "log": True, "per_joint": True},
+        "alpha": sl.log_range(0.1, 50.0),
+        "beta": sl.log_range(0.1, 50.0),
         "gamma": {"low": 0.3, "high": 0.95},
-        "K_a": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True}}
+        "K_a": sl.KA_RANGE,
+        "phi": sl.PHI_RANGE}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the law saturates ``S / phi``)."""
-        return tuple(gains["phi"])
 
     def __post_init__(self) -> None:
         self.validate_gains("fast-terminal-smc", positive=("alpha", "beta", "K_a", "phi"),

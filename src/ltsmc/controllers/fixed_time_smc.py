@@ -67,6 +67,7 @@ class FixedTimeSMC(Controller):
     gains: ClassVar = (("lam", "n"), ("k1", "n"), ("k2", "n"), ("a", 1), ("b", 1),
                        ("K_a", "n"), ("phi", "n"))
     law_n = staticmethod(fixed_time_smc_law_n)
+    layer_always: ClassVar = True
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"))
     citation: ClassVar[str] = (
         "A. Polyakov, \"Nonlinear feedback design for fixed-time stabilization of linear "
@@ -76,16 +77,12 @@ class FixedTimeSMC(Controller):
     units: ClassVar = {"lam": "1/s", "k1": "(rad/s)^(1-a)/s", "k2": "(rad/s)^(1-b)/s",
                        "a": "1", "b": "1", "K_a": "rad/s^2", "phi": "rad/s"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "k1": {"low": 0.1, "high": 100.0, "log": True, "per_joint": True},
-        "k2": {"low": 0.01, "high": 10.0, "log": True, "per_joint": True},
-        "K_a": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True}}
+        "lam": sl.LAM_RANGE,
+        "k1": sl.log_range(0.1, 100.0),
+        "k2": sl.log_range(0.01, 10.0),
+        "K_a": sl.KA_RANGE,
+        "phi": sl.PHI_RANGE}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the law saturates ``S / phi``)."""
-        return tuple(gains["phi"])
 
     def settling_bound(self) -> tuple[float, ...]:
         """Polyakov's bound on the reaching time per joint, s (``K_a`` left out)."""

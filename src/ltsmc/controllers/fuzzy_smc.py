@@ -67,6 +67,7 @@ class FuzzySMC(Controller):
 
     gains: ClassVar = (("lam", "n"), ("K", "n"), ("phi", "n"), ("kappa", "n"))
     law_n = staticmethod(fuzzy_smc_law_n)
+    layer_always: ClassVar = True
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"))
     joint_specific_defaults: ClassVar = ("lam",)
     citation: ClassVar[str] = (
@@ -75,15 +76,11 @@ class FuzzySMC(Controller):
         "line; the paper's ref. [23])")
     units: ClassVar = {"lam": "1/s", "K": "N m", "phi": "rad/s", "kappa": "1"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "K": {"low": 0.1, "high": 300.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True},
+        "lam": sl.LAM_RANGE,
+        "K": sl.log_range(0.1, 300.0),
+        "phi": sl.PHI_RANGE,
         "kappa": {"low": 0.05, "high": 0.95, "per_joint": True}}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the rule base's universe is ``|S| <= phi``)."""
-        return tuple(gains["phi"])
 
     def __post_init__(self) -> None:
         self.validate_gains("fuzzy-smc", positive=("lam", "K", "phi"))

@@ -59,6 +59,7 @@ class IntegralSMC(Controller):
 
     gains: ClassVar = (("Kp", "n"), ("Kd", "n"), ("K_a", "n"), ("phi", "n"))
     law_n = staticmethod(integral_smc_law_n)
+    layer_always: ClassVar = True
     state_size: ClassVar = "n+1"
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"))
     citation: ClassVar[str] = (
@@ -67,15 +68,11 @@ class IntegralSMC(Controller):
         "s = sigma_0 + z, z(0) = -sigma_0(x(0)))")
     units: ClassVar = {"Kp": "1/s^2", "Kd": "1/s", "K_a": "rad/s^2", "phi": "rad/s"}
     tuning_space: ClassVar = {
-        "Kp": {"low": 1.0, "high": 2500.0, "log": True, "per_joint": True},
-        "Kd": {"low": 1.0, "high": 100.0, "log": True, "per_joint": True},
-        "K_a": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True}}
+        "Kp": sl.log_range(1.0, 2500.0),
+        "Kd": sl.log_range(1.0, 100.0),
+        "K_a": sl.KA_RANGE,
+        "phi": sl.PHI_RANGE}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the law saturates ``S / phi``)."""
-        return tuple(gains["phi"])
 
     def __post_init__(self) -> None:
         self.validate_gains("integral-smc", positive=("Kp", "Kd", "K_a", "phi"))

@@ -145,8 +145,8 @@ class LTSMC(Controller):
     units: ClassVar = {"lam": "1/s", "K": "N m", "K_D": "N m s/rad", "phi": "rad/s",
                        "K_alpha": "1/s", "alpha_bounds": "1", "step_size": "rad"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "K": {"low": 0.1, "high": 300.0, "log": True, "per_joint": True},
+        "lam": sl.LAM_RANGE,
+        "K": sl.log_range(0.1, 300.0),
         "K_alpha": {"low": 0.01, "high": 20.0, "log": True}}
     from_scenario: ClassVar[tuple[str, ...]] = ("step_size",)
 

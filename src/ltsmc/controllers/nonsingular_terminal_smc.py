@@ -59,6 +59,7 @@ class NonsingularTerminalSMC(Controller):
 
     gains: ClassVar = (("beta", "n"), ("gamma", 1), ("K_a", "n"), ("phi", "n"))
     law_n = staticmethod(nonsingular_terminal_smc_law_n)
+    layer_always: ClassVar = True
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"))
     citation: ClassVar[str] = (
         "Y. Feng, X. Yu and Z. Man, \"Non-singular terminal sliding mode control of rigid "
@@ -67,15 +68,11 @@ class NonsingularTerminalSMC(Controller):
     units: ClassVar = {"beta": "(rad/s)^gamma/rad", "gamma": "1", "K_a": "rad/s^2",
                        "phi": "rad"}
     tuning_space: ClassVar = {
-        "beta": {"low": 0.1, "high": 100.0, "log": True, "per_joint": True},
+        "beta": sl.log_range(0.1, 100.0),
         "gamma": {"low": 1.1, "high": 1.9},
-        "K_a": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 0.5, "log": True, "per_joint": True}}
+        "K_a": sl.KA_RANGE,
+        "phi": sl.log_range(1e-3, 0.5)}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the law saturates ``S / phi``)."""
-        return tuple(gains["phi"])
 
     def __post_init__(self) -> None:
         self.validate_gains("nonsingular-terminal-smc", positive=("beta", "K_a", "phi"),

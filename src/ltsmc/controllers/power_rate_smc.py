@@ -65,8 +65,8 @@ class PowerRateReaching(Controller):
         "power-rate reaching law s' = -k |s|^alpha sgn(s), 0 < alpha < 1)")
     units: ClassVar = {"lam": "1/s", "k": "(rad/s)^(1-alpha)/s", "alpha": "1"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "k": {"low": 0.1, "high": 1000.0, "log": True, "per_joint": True},
+        "lam": sl.LAM_RANGE,
+        "k": sl.log_range(0.1, 1000.0),
         "alpha": {"low": 0.1, "high": 0.95}}
 
     def __post_init__(self) -> None:

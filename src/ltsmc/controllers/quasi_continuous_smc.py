@@ -66,8 +66,8 @@ class QuasiContinuous(Controller):
         "u = -alpha (s' + |s|^(1/2) sign s) / (|s'| + |s|^(1/2)))")
     units: ClassVar = {"alpha": "rad/s^2", "beta": "rad^(1/2)/s"}
     tuning_space: ClassVar = {
-        "alpha": {"low": 1.0, "high": 2000.0, "log": True, "per_joint": True},
-        "beta": {"low": 0.1, "high": 50.0, "log": True, "per_joint": True}}
+        "alpha": sl.log_range(1.0, 2000.0),
+        "beta": sl.log_range(0.1, 50.0)}
 
     def __post_init__(self) -> None:
         self.validate_gains("quasi-continuous", positive=("alpha", "beta"))

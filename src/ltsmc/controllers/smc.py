@@ -108,9 +108,9 @@ class SMC(Controller):
     units: ClassVar = {"lam": "1/s", "K": "N m (or rad/s^2)", "K_D": "N m s/rad (or 1/s)",
                        "phi": "rad/s"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "K": {"low": 0.1, "high": 300.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True},
+        "lam": sl.LAM_RANGE,
+        "K": sl.log_range(0.1, 300.0),
+        "phi": sl.PHI_RANGE,
         "switching": "sat"}
 
     def __post_init__(self) -> None:

@@ -78,9 +78,9 @@ class SuperTwisting(Controller):
         "Automatica 34(3), 1998, pp. 379-384")
     units: ClassVar = {"lam": "1/s", "k1": "(rad/s)^(1/2)/s", "k2": "rad/s^3"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "k1": {"low": 0.1, "high": 100.0, "log": True, "per_joint": True},
-        "k2": {"low": 0.1, "high": 1000.0, "log": True, "per_joint": True}}
+        "lam": sl.LAM_RANGE,
+        "k1": sl.log_range(0.1, 100.0),
+        "k2": sl.log_range(0.1, 1000.0)}
 
     def __post_init__(self) -> None:
         self._resolve_joint_defaults("super-twisting")

@@ -73,6 +73,7 @@ class TDESMC(Controller):
 
     gains: ClassVar = (("lam", "n"), ("K_a", "n"), ("phi", "n"), ("Mbar", "n"))
     law_n = staticmethod(tde_smc_law_n)
+    layer_always: ClassVar = True
     state_size: ClassVar = "2n+1"
     per_joint_keys: ClassVar = ("m_scale",)
     diagnostics: ClassVar = (("S", "n"), ("H", "n"))
@@ -85,15 +86,11 @@ class TDESMC(Controller):
     units: ClassVar = {"lam": "1/s", "K_a": "rad/s^2", "phi": "rad/s", "m_scale": "1",
                        "Mbar": "kg m^2"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "K_a": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True},
-        "m_scale": {"low": 0.05, "high": 1.5, "log": True, "per_joint": True}}
+        "lam": sl.LAM_RANGE,
+        "K_a": sl.KA_RANGE,
+        "phi": sl.PHI_RANGE,
+        "m_scale": sl.log_range(0.05, 1.5)}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the law saturates ``S / phi``)."""
-        return tuple(gains["phi"])
 
     @property
     def Mbar(self) -> tuple[float, ...]:

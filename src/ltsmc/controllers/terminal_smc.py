@@ -67,6 +67,7 @@ class TerminalSMC(Controller):
 
     gains: ClassVar = (("beta", "n"), ("gamma", 1), ("K_a", "n"), ("phi", "n"), ("eps", 1))
     law_n = staticmethod(terminal_smc_law_n)
+    layer_always: ClassVar = True
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"))
     citation: ClassVar[str] = (
         "Z. Man, A. P. Paplinski and H. R. Wu, \"A robust MIMO terminal sliding mode "
@@ -75,15 +76,11 @@ class TerminalSMC(Controller):
     units: ClassVar = {"beta": "rad^(1-gamma)/s", "gamma": "1", "K_a": "rad/s^2",
                        "phi": "rad/s", "eps": "rad"}
     tuning_space: ClassVar = {
-        "beta": {"low": 0.1, "high": 50.0, "log": True, "per_joint": True},
+        "beta": sl.log_range(0.1, 50.0),
         "gamma": {"low": 0.3, "high": 0.95},
-        "K_a": {"low": 0.1, "high": 500.0, "log": True, "per_joint": True},
-        "phi": {"low": 1e-3, "high": 1.0, "log": True, "per_joint": True}}
+        "K_a": sl.KA_RANGE,
+        "phi": sl.PHI_RANGE}
 
-    @classmethod
-    def boundary_layer_from(cls, gains: dict) -> tuple[float, ...] | None:
-        """Always ``phi`` (the law saturates ``S / phi``)."""
-        return tuple(gains["phi"])
 
     def __post_init__(self) -> None:
         self.validate_gains("terminal-smc", positive=("beta", "K_a", "phi"),

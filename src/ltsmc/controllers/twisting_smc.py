@@ -80,8 +80,8 @@ class Twisting(Controller):
         "u' = -r1 sign(s) - r2 sign(s'), r1 > r2 > 0)")
     units: ClassVar = {"lam": "1/s", "r1": "rad/s^3", "rho": "1"}
     tuning_space: ClassVar = {
-        "lam": {"low": 0.5, "high": 50.0, "log": True, "per_joint": True},
-        "r1": {"low": 1.0, "high": 5000.0, "log": True, "per_joint": True},
+        "lam": sl.LAM_RANGE,
+        "r1": sl.log_range(1.0, 5000.0),
         "rho": {"low": 0.05, "high": 0.95, "per_joint": True}}
 
     def __post_init__(self) -> None:
