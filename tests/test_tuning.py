@@ -502,3 +502,22 @@ def test_a_bad_suite_names_the_key(tuning_dir):
     (tuning_dir / "s.toml").write_text('name = "s"\n[suite]\ntunings = ["nope.toml"]\n')
     with pytest.raises(ParameterError, match="suite.tunings: no such tuning"):
         load_suite(tuning_dir / "s.toml")
+
+
+@pytest.mark.slow
+def test_the_sliding_mode_family_benchmark_reproduces_what_ships(tmp_path):
+    """`ltsmc tune sliding-mode-family` ranks the laws of each member as the shipped
+    leaderboards (ltsmc/experiments/tuned/sliding-mode-family/benchmark.json, the numbers of
+    docs/benchmark.md) say, with the same objectives on the evaluation runs."""
+    import json
+
+    from ltsmc.experiments.report_real import tuned_dir
+    from ltsmc.tuning.suite import run_suite
+    shipped = json.loads((tuned_dir("sliding-mode-family") / "benchmark.json").read_text())
+    rep = run_suite("sliding-mode-family", tmp_path / "b", quiet=True)
+    assert set(rep["leaderboards"]) == set(shipped["tunings"])
+    for name, rows in rep["leaderboards"].items():
+        want = shipped["tunings"][name]["leaderboard"]
+        assert [r["law"] for r in rows] == [r["law"] for r in want]
+        assert [r["objective"] for r in rows] == pytest.approx(
+            [r["objective"] for r in want], rel=1e-9)

@@ -97,13 +97,16 @@ def run_suite(arg: str | Path, out: str | Path | None = None, resume: bool = Fal
 
 
 def leaderboard(tu, rep: dict) -> list[dict]:
-    """The laws of one tuning ranked by their mean objective on the evaluation runs, each
-    with its interval, the metrics a reader weighs and its paired difference to the best."""
+    """The laws of one tuning ranked by their mean objective on the evaluation runs (the
+    laws that found no feasible candidate last), each with its interval, the metrics a
+    reader weighs and its paired difference to the best."""
     from ..studies.analysis import describe, paired
     from .scoring import PENALTY
     evals = rep["evaluation"]
     per_run = {law: tu.objective_per_run(evals[law]) for law in tu.laws}
-    ranked = sorted(tu.laws, key=lambda law: (np.nanmean(per_run[law])
+    feasible = {law: bool(rep["best"][law]["feasible"]) for law in tu.laws}
+    # a law that found no candidate within the constraints ranks after every law that did
+    ranked = sorted(tu.laws, key=lambda law: (not feasible[law], np.nanmean(per_run[law])
                                               if np.isfinite(per_run[law]).any() else math.inf))
     best = ranked[0]
     rows = []
@@ -122,7 +125,7 @@ def leaderboard(tu, rep: dict) -> list[dict]:
             "restarts_spread": float(max(spread) - min(spread)) if len(spread) > 1
             else math.nan,
             "converged": all(r["verdict"]["converged"] for r in rep["restarts"][law]),
-            "feasible": bool(rep["best"][law]["feasible"]),
+            "feasible": feasible[law],
             "vs_best": None if pr is None else {k: pr[k] for k in ("mean_diff", "ci_lo",
                                                                    "ci_hi", "p_wilcoxon")},
             "indistinguishable": pr is not None and pr["ci_lo"] <= 0.0 <= pr["ci_hi"]})
@@ -142,7 +145,9 @@ def _write(name: str, tunings: dict, reps: dict, boards: dict, out: Path, wall: 
           "the same budget, restarts, objective and constraints; the leaderboard is its "
           "best candidate evaluated on unseen disturbance seeds (mean and 95 % interval "
           "over them). \"vs best\" is the paired difference of the objective, run by run, "
-          "to the leader; a law whose interval holds 0 is indistinguishable from it.")
+          "to the leader; a law whose interval holds 0 is indistinguishable from it. A law that "
+          "found no candidate within the constraints (feasible: no) ranks last, by the "
+          "objective of its least bad candidate.")
     flat, js = [], {}
     for tname, tu in tunings.items():
         rows = boards[tname]
@@ -168,13 +173,14 @@ def _write(name: str, tunings: dict, reps: dict, boards: dict, out: Path, wall: 
                           f"{_g(r['ci_hi'])}]", _g(r["itae"]), _g(r["tv_per_s"]),
                           _g(r["peak_torque"]), _g(r["peak_speed"]),
                           f"{100 * r['saturated']:.1f} %", _g(r["restarts_spread"], 3),
-                          "yes" if r["converged"] else "no", vs_txt])
+                          "yes" if r["converged"] else "no",
+                          "yes" if r["feasible"] else "**no**", vs_txt])
             flat.append({"tuning": tname, "rank": i, **{k: v for k, v in r.items()
                                                           if k != "vs_best"},
                          **({} if vs is None else {f"vs_best_{k}": v for k, v in vs.items()})})
         doc.table(["#", "law", "objective [95 % CI]", "ITAE Σ", "TV Σ (N m/s)",
                    "peak τ (N m)", "peak q̇ (rad/s)", "saturated", "restarts' spread",
-                   "converged", "vs best [95 % CI]"], table)
+                   "converged", "feasible", "vs best [95 % CI]"], table)
         src = Path(reps[tname]["out"]) / "pareto.png"
         if src.is_file():
             dst = out / f"{tname}-fronts.png"
