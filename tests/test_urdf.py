@@ -390,3 +390,25 @@ def test_bad_urdfs_exit_2_with_one_line_naming_the_link_or_key(tmp_path, capsys,
     assert main(["arm", "show", str(_write(tmp_path, text)), "--no-figure", *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: ") and msg in err, err
+
+
+def test_a_urdf_of_example_robot_data_is_named_by_the_package_and_kept_so(tmp_path):
+    """``urdf = "example-robot-data:<path>"`` reads the installed package's file and the
+    resolved scenario keeps the name (it runs on another machine); a wrong path or a missing
+    package is one line naming the key."""
+    pytest.importorskip("yourdfpy")
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    from ltsmc.arms.urdf import robot_data_file
+    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+    try:
+        distribution("example-robot-data")
+    except PackageNotFoundError:
+        with pytest.raises(ParameterError, match="needs the example-robot-data package"):
+            robot_data_file("example-robot-data:ur_description/urdf/ur5_robot.urdf")
+        return
+    sc = load_scenario(shipped_scenario_path("ur5-real-quintic"))
+    assert sc.resolved["robot"]["urdf"] == "example-robot-data:ur_description/urdf/ur5_robot.urdf"
+    assert sc.plant.n == 6
+    with pytest.raises(ParameterError, match="robot.urdf: no such file in example-robot-data"):
+        sc.replace({"robot.urdf": "example-robot-data:nope/robot.urdf"})

@@ -316,8 +316,11 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Tune every law of a tuning file with CMA-ES under the "
                                     "same budget, objective and constraints; each generation "
                                     "of candidates x seeds runs as one batch; every "
-                                    "evaluation is stored in SQLite (see docs/tuning.md).")
-    tn.add_argument("tuning", help="tuning .toml or shipped tuning name")
+                                    "evaluation is stored in SQLite (see docs/tuning.md). A "
+                                    "suite file ([suite] tunings = [...], e.g. the shipped "
+                                    "sliding-mode-family) runs each member and ranks the laws "
+                                    "of each (docs/benchmark.md).")
+    tn.add_argument("tuning", help="tuning or suite .toml, or a shipped name")
     tn.add_argument("--out", help="output folder (default: results/tuning/<name>)")
     tn.add_argument("--resume", action="store_true", help="continue an interrupted tuning")
     tn.add_argument("--quiet", action="store_true", help="no progress output")
