@@ -99,7 +99,14 @@ def _switch(code, s, phi, allow_tanh):
 switch = _switch
 
 
-_math_pow = np.frompyfunc(math.pow, 2, 1)
+def _pow(x: float, p: float) -> float:
+    try:
+        return math.pow(x, p)
+    except OverflowError:                  # a diverging run: inf, as the compiled pow gives
+        return math.inf
+
+
+_math_pow = np.frompyfunc(_pow, 2, 1)
 
 
 def power(x, p):
