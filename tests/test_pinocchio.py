@@ -8,7 +8,6 @@ acceleration: Coriolis, centrifugal and gravity) and the forward dynamics (ABA) 
 to 1e-10 at random states.  Needs the test extra (``pin``, ``example-robot-data``).
 """
 
-from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 
 import numpy as np
@@ -23,12 +22,12 @@ from ltsmc.arms.urdf import read_urdf  # noqa: E402
 
 
 def _robots_dir() -> Path:
+    from ltsmc._validation import ParameterError
+    from ltsmc.arms.urdf import robot_data_dir
     try:
-        root = distribution("example-robot-data").locate_file(
-            "cmeel.prefix/share/example-robot-data/robots")
-    except PackageNotFoundError:
+        return robot_data_dir()
+    except ParameterError:
         pytest.skip("example-robot-data is in the test extra: pip install -e '.[test]'")
-    return Path(str(root))
 
 
 #: (id, file under robots/, base_link, tip_link, joints that move: n)

@@ -399,16 +399,18 @@ def test_a_urdf_of_example_robot_data_is_named_by_the_package_and_kept_so(tmp_pa
     pytest.importorskip("yourdfpy")
     from importlib.metadata import PackageNotFoundError, distribution
 
-    from ltsmc.arms.urdf import robot_data_file
+    from ltsmc.arms.urdf import urdf_path
     from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
     try:
         distribution("example-robot-data")
     except PackageNotFoundError:
         with pytest.raises(ParameterError, match="needs the example-robot-data package"):
-            robot_data_file("example-robot-data:ur_description/urdf/ur5_robot.urdf")
+            urdf_path("example-robot-data:ur_description/urdf/ur5_robot.urdf")
         return
     sc = load_scenario(shipped_scenario_path("ur5-real-quintic"))
     assert sc.resolved["robot"]["urdf"] == "example-robot-data:ur_description/urdf/ur5_robot.urdf"
     assert sc.plant.n == 6
+    assert arms.load("example-robot-data:ur_description/urdf/ur5_robot.urdf",
+                     tip_link="tool0").n == 6                      # the library call too
     with pytest.raises(ParameterError, match="robot.urdf: no such file in example-robot-data"):
         sc.replace({"robot.urdf": "example-robot-data:nope/robot.urdf"})

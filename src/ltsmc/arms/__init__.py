@@ -38,14 +38,15 @@ def load(name_or_path: str | Path, base_link: str | None = None,
          tip_link: str | None = None, lock: dict | None = None,
          joints: list[str] | None = None) -> Arm | ExplicitArm:
     """A shipped arm by name (``"planar-2"``, ``"puma560-6"``, ``"panda"``,
-    ``"puma560-akb"`` alias ``"puma560"``), an arm TOML file, or a URDF file (``.urdf``;
+    ``"puma560-akb"`` alias ``"puma560"``), an arm TOML file, or a URDF file (``.urdf``, or
+    ``"example-robot-data:<path>"`` for one of that package's;
     the chain from ``base_link`` to ``tip_link``, or the ``joints`` named, every other
     joint locked at its neutral or ``lock`` position: :func:`ltsmc.arms.urdf.read_urdf`;
     needs ``ltsmc[urdf]``)."""
     name = str(name_or_path)
     if name.endswith(".urdf"):
-        from .urdf import read_urdf
-        return Arm(read_urdf(name, base_link, tip_link, lock=lock, joints=joints))
+        from .urdf import read_urdf, urdf_path
+        return Arm(read_urdf(urdf_path(name), base_link, tip_link, lock=lock, joints=joints))
     name = ALIASES.get(name, name)
     if name == EXPLICIT:
         return ExplicitArm()

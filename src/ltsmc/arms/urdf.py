@@ -34,30 +34,40 @@ from .._validation import ParameterError
 from ._fixed import matmul, matvec, rotate_inertia
 from .description import ArmDescription, Link, combine_inertia
 
-__all__ = ["read_urdf", "robot_data_file", "ROBOT_DATA"]
+__all__ = ["read_urdf", "urdf_path", "robot_data_dir", "ROBOT_DATA"]
 
 #: prefix of a URDF named inside the example-robot-data package
 #: (``"example-robot-data:ur_description/urdf/ur5_robot.urdf"``)
 ROBOT_DATA = "example-robot-data:"
 
 
-def robot_data_file(spec: str, key: str = "urdf") -> Path:
-    """The file ``spec`` (``"example-robot-data:<path under its robots folder>"``) of the
-    installed example-robot-data package, the maintained collection of robot descriptions
-    (UR3/5/10, Panda, Kinova, Talos...); an error naming ``key`` when the package or the
-    file is missing."""
+def robot_data_dir(key: str = "urdf", spec: str | None = None) -> Path:
+    """The robots folder of the installed example-robot-data package, the maintained
+    collection of robot descriptions (UR3/5/10, Panda, Kinova, Talos...); an error naming
+    ``key`` (and showing ``spec``) when the package is not installed."""
     from importlib.metadata import PackageNotFoundError, distribution
     try:
-        root = Path(str(distribution("example-robot-data").locate_file(
+        return Path(str(distribution("example-robot-data").locate_file(
             "cmeel.prefix/share/example-robot-data/robots")))
     except PackageNotFoundError:
         raise ParameterError(key, "needs the example-robot-data package (pip install "
                              "example-robot-data; it is in ltsmc's test extra)", spec) from None
-    path = root / spec[len(ROBOT_DATA):]
-    if not path.is_file():
-        raise ParameterError(key, "no such file in example-robot-data's robots folder",
-                             spec)
-    return path
+
+
+def urdf_path(spec: str | Path, base_dir: str | Path | None = None, key: str = "urdf"
+              ) -> Path:
+    """The file a URDF reference names: ``"example-robot-data:<path under its robots
+    folder>"`` (the package's file; an error naming ``key`` when the package or the file is
+    missing), else a path, taken from ``base_dir`` when relative."""
+    if isinstance(spec, str) and spec.startswith(ROBOT_DATA):
+        path = robot_data_dir(key, spec) / spec[len(ROBOT_DATA):]
+        if not path.is_file():
+            raise ParameterError(key, "no such file in example-robot-data's robots folder",
+                                 spec)
+        return path
+    path = Path(spec)
+    return path if path.is_absolute() or base_dir is None else Path(base_dir) / path
+
 
 MOVING = ("revolute", "continuous", "prismatic")
 LOCKABLE = ("revolute", "continuous", "prismatic", "fixed")

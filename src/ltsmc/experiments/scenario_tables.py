@@ -159,24 +159,19 @@ def _arm(t: dict, base_dir: str | None = None, section: str = "robot"):
     controller's own arm).  Relative paths are taken from the scenario file's folder and
     stored resolved, so a written scenario runs from wherever it lies."""
     from ..arms import Arm, load
-    from ..arms.urdf import read_urdf
+    from ..arms.urdf import ROBOT_DATA, read_urdf, urdf_path
     if "urdf" in t:
         _check_keys(section, t, {"urdf", "base_link", "tip_link", "lock", "joints"})
-        from ..arms.urdf import ROBOT_DATA, robot_data_file
         spec = t["urdf"]
-        if isinstance(spec, str) and spec.startswith(ROBOT_DATA):
-            path = robot_data_file(spec, f"{section}.urdf")      # kept by name, below
-        else:
-            path = Path(spec)
-            if not path.is_absolute() and base_dir is not None:
-                path = Path(base_dir) / path
+        path = urdf_path(spec, base_dir, f"{section}.urdf")
         lock = t.get("lock", {})
         if not isinstance(lock, dict):
             raise ParameterError(f"{section}.lock", "must be a table of joint = position", lock)
         arm = Arm(read_urdf(path, t.get("base_link"), t.get("tip_link"), where=section,
                             lock=lock, joints=t.get("joints")))
-        resolved = {"urdf": spec if isinstance(spec, str) and spec.startswith(ROBOT_DATA)
-                    else str(path.resolve())}
+        # a package's file is kept by its name (it runs where the package is installed)
+        named = isinstance(spec, str) and spec.startswith(ROBOT_DATA)
+        resolved = {"urdf": spec if named else str(path.resolve())}
         resolved.update({k: t[k] for k in ("base_link", "tip_link", "lock", "joints")
                          if k in t})
         return arm, resolved
