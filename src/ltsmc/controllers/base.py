@@ -212,18 +212,20 @@ class Controller:
                                      f"[defaults.{law}] in the arm file)", list(value))
 
     def validate_gains(self, law: str, positive: tuple[str, ...] = (),
-                       nonneg: tuple[str, ...] = (), scalars: dict | None = None) -> None:
+                       nonneg: tuple[str, ...] = (), scalars: dict | None = None,
+                       joints: dict | None = None) -> None:
         """For a law's ``__post_init__``: resolve the n-joint defaults (as
         :meth:`_resolve_joint_defaults`), check every per-joint gain named in
-        ``positive`` (> 0) or ``nonneg`` (>= 0) as a number or a list of n, and every
-        shared (width-1) gain in ``scalars`` (``name -> check``, e.g.
-        ``ltsmc._validation.between(0, 1)``) as one number."""
+        ``positive`` (> 0), ``nonneg`` (>= 0) or ``joints`` (``name -> check``, e.g.
+        ``ltsmc._validation.between(0, 1)``) as a number or a list of n, and every shared
+        (width-1) gain in ``scalars`` (``name -> check``) as one number."""
         from .._validation import nonneg as _nonneg, per_joint, positive as _positive
         self._resolve_joint_defaults(law)
-        for names, check in ((positive, _positive), (nonneg, _nonneg)):
-            for name in names:
-                object.__setattr__(self, name, per_joint(name, getattr(self, name), check,
-                                                         n=self.n))
+        checks = [(name, _positive) for name in positive] + \
+            [(name, _nonneg) for name in nonneg] + list((joints or {}).items())
+        for name, check in checks:
+            object.__setattr__(self, name, per_joint(name, getattr(self, name), check,
+                                                     n=self.n))
         for name, check in (scalars or {}).items():
             object.__setattr__(self, name, check(name, getattr(self, name)))
 

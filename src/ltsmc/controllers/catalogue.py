@@ -55,7 +55,7 @@ def _defaults(cls: type) -> dict[str, dict[str, object]]:
         except ParameterError as err:
             out[label] = {"": f"no default ({err})"}
             continue
-        out[label] = {k: v for k, v in ctrl.describe().items()}
+        out[label] = ctrl.describe()
     return out
 
 

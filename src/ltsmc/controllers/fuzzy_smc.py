@@ -25,7 +25,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import between, per_joint
+from .._validation import between
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
@@ -83,6 +83,5 @@ class FuzzySMC(Controller):
 
 
     def __post_init__(self) -> None:
-        self.validate_gains("fuzzy-smc", positive=("lam", "K", "phi"))
-        object.__setattr__(self, "kappa", per_joint("kappa", self.kappa, between(0.0, 1.0),
-                                                    n=self.n))
+        self.validate_gains("fuzzy-smc", positive=("lam", "K", "phi"),
+                            joints={"kappa": between(0.0, 1.0)})

@@ -26,7 +26,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import between, per_joint
+from .._validation import between
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
@@ -85,6 +85,5 @@ class Twisting(Controller):
         "rho": {"low": 0.05, "high": 0.95, "per_joint": True}}
 
     def __post_init__(self) -> None:
-        self.validate_gains("twisting", positive=("lam", "r1"))
-        object.__setattr__(self, "rho", per_joint("rho", self.rho, between(0.0, 1.0),
-                                                  n=self.n))
+        self.validate_gains("twisting", positive=("lam", "r1"),
+                            joints={"rho": between(0.0, 1.0)})

@@ -313,13 +313,19 @@ def parse_tuning(data: dict[str, Any], base_dir: Path | None = None) -> Tuning:
                   None if base_dir is None else str(base_dir), restarts, sweep)
 
 
+def tuning_path(path: str | Path) -> Path | None:
+    """The file of a tuning (or suite) argument: the path itself, else a shipped tuning
+    of that name, else None."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    shipped = Path(__file__).resolve().parent / "shipped" / f"{path}.toml"
+    return shipped if shipped.is_file() else None
+
+
 def load_tuning(path: str | Path) -> Tuning:
     """Read and validate a tuning file (a shipped name or a path)."""
-    p = Path(path)
-    if not p.is_file():
-        shipped = Path(__file__).resolve().parent / "shipped" / f"{path}.toml"
-        if shipped.is_file():
-            p = shipped
-        else:
-            raise ParameterError("tuning", "no such tuning file or shipped tuning", str(path))
+    p = tuning_path(path)
+    if p is None:
+        raise ParameterError("tuning", "no such tuning file or shipped tuning", str(path))
     return parse_tuning(read_toml(p, "tuning"), p.resolve().parent)

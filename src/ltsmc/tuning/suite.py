@@ -30,27 +30,20 @@ import numpy as np
 
 from .._validation import ParameterError, read_toml
 from ..trajectory import atomic_write_text
+from .spec import tuning_path
 
 __all__ = ["is_suite", "load_suite", "run_suite", "leaderboard"]
 
 
-def _path_of(arg: str | Path) -> Path | None:
-    p = Path(arg)
-    if p.is_file():
-        return p
-    shipped = Path(__file__).resolve().parent / "shipped" / f"{arg}.toml"
-    return shipped if shipped.is_file() else None
-
-
 def is_suite(arg: str | Path) -> bool:
     """Whether the tuning file (or shipped name) ``arg`` is a suite of tunings."""
-    p = _path_of(arg)
+    p = tuning_path(arg)
     return p is not None and "suite" in read_toml(p, "tuning")
 
 
 def load_suite(arg: str | Path) -> tuple[str, list[Path]]:
     """``(name, member files)`` of a suite file; every error names its key."""
-    p = _path_of(arg)
+    p = tuning_path(arg)
     if p is None:
         raise ParameterError("tuning", "no such tuning file or shipped tuning", str(arg))
     data = read_toml(p, "tuning")
@@ -65,7 +58,7 @@ def load_suite(arg: str | Path) -> tuple[str, list[Path]]:
                              "files", members)
     files = []
     for m in members:
-        f = _path_of(p.parent / m) if m.endswith(".toml") else _path_of(m)
+        f = tuning_path(p.parent / m) if m.endswith(".toml") else tuning_path(m)
         if f is None:
             raise ParameterError("suite.tunings", "no such tuning file or shipped tuning", m)
         files.append(f)
