@@ -209,3 +209,23 @@ def test_a_new_metric_is_one_definition(tmp_path):
     np.testing.assert_allclose(r["fast"], r["samples"], rtol=1e-12)
     np.testing.assert_allclose(r["fast"], r["by_hand"], rtol=1e-12)
     assert min(min(row) for row in r["fast"]) > 0.1
+
+
+@pytest.mark.parametrize("name", ["planar-2-smc", "puma560-6-smc"])
+def test_diagnostics_left_out_where_nobody_reads_them_change_nothing_read(name):
+    """``Context.diagnose``: the sliding laws' CRBA of V and eta runs only on recorded
+    samples and at each joint's step.  Metrics-only (eta read at the step only), a thinned
+    record and the full record give the same metrics and the same diagnostics where
+    recorded; a broken rule (a stale eta at the step, or V skipped on a recorded sample)
+    would differ here."""
+    sc = load_scenario(shipped_scenario_path(name)).replace({"simulation.batch": 3,
+                                                             "simulation.duration": 2.0})
+    full = sc.run(record_every=1)
+    thin = sc.run(record_every=7)
+    only = sc.run_metrics()
+    assert_metrics_equal(only, full.metrics, rtol=0.0)
+    assert np.isfinite(only.reaching_bound).all()       # eta at the step was computed
+    for key in ("V", "eta", "S"):
+        np.testing.assert_array_equal(np.asarray(thin.diagnostics[key]),
+                                      np.asarray(full.diagnostics[key])[:, ::7], err_msg=key)
+    assert np.all(np.asarray(full.diagnostics["V"])[:, 1:] > 0.0)   # V really computed

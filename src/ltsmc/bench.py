@@ -75,8 +75,8 @@ def _limit_scalar_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
             for i in range(3):
                 q[i, 0] = x[i]
                 qd[i, 0] = v[i]
-            smc_law_n(li.Context(3, dt, o, q, qd, R[k], RD[k], RDD[k], st, sn, tau, False), g,
-                      nm, _D_MAKE(dg), one)
+            smc_law_n(li.Context(3, dt, o, q, qd, R[k], RD[k], RDD[k], st, sn, tau, False,
+                                 True), g, nm, _D_MAKE(dg), one)
             st, sn = sn, st
             for i in range(3):
                 u[i] = tau[i, 0] + noise[k // ratio, i, b]
@@ -105,8 +105,8 @@ def _limit_vector_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
         nm = li.Model(li.EXPLICIT, 3, PH, Wp, WS[70:73], WS[73:76], WS[76:79], WS[79:82],
                       Mp, 0.0)
         for k in range(n - 1):
-            smc_law_n(li.Context(3, dt, o, q, qd, R[k], RD[k], RDD[k], st, sn, tau, False), g,
-                      nm, _D_MAKE(dg), lanes)
+            smc_law_n(li.Context(3, dt, o, q, qd, R[k], RD[k], RDD[k], st, sn, tau, False,
+                                 True), g, nm, _D_MAKE(dg), lanes)
             st, sn = sn, st
             kd = k // ratio
             for i in range(3):

@@ -206,8 +206,14 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                             NZ[i, l] = meas[b, km, i]
                         engine.sense(sens_mode, q, qd, NZ, qm, qdm, QP, VF, sens_step,
                                      sens_fa, dt, k == 0, n, l)
+                # diagnostics are read on recorded samples and at each joint's step (the
+                # metrics' eta): the law may leave out work done only for them elsewhere
+                rec_now = rec_every > 0 and k % rec_every == 0
+                diag = rec_now
+                for j in range(n):
+                    diag = diag or mk[j] == k
                 control(o, g, nm, dt, qm, qdm, R_[k], RD[k], RDD[k], st, sn, tau, dg, lanes,
-                        tanh)
+                        tanh, diag)
                 for j in range(n_st):
                     for l in lanes:
                         st[j, l] = sn[j, l]
@@ -225,7 +231,7 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
                         for l in lanes:
                             ta[i, l] = cmd[i, l]
                 kd = k // ratio
-                if rec_every > 0 and k % rec_every == 0:
+                if rec_now:
                     row = k // rec_every
                     for l in live:
                         if alive[l]:

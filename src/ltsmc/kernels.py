@@ -85,6 +85,8 @@ def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
     the law's source, the shape and the layouts (numba keys a cache entry by the loop's
     source only, so two kernels must never share a folder).  Shipped laws and user laws
     are compiled the same way.  Returns ``(dispatcher, cache folder name or None)``."""
+    if len(shape) == 11:                      # no width given: the default block
+        shape = tuple(shape) + (engine.LANES,)
     key = (law_n, shape, layouts)
     if key in _kernels:
         return _kernels[key]
@@ -110,12 +112,21 @@ def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
     if li.is_lanes_law(law_n):
         make_g = li.named_rows("Gains", layouts[0])[1]
         make_d = li.named_rows("Diagnostics", layouts[1])[1]
+        # the law sees the kernel's constants as constants: its joints, the model's
+        # provider and friction flag, tanh and the block's width.  As arguments of this
+        # function (which LLVM keeps apart from the block loop) they were run-time
+        # values: the loops over joints stayed loops, every provider's branch and libm's
+        # tanh stayed in the lane loops, and not one of the law's loops vectorised
+        # (measured on puma560-6, SMC, 64 lanes: 2.6 -> 2.2 us per run-step)
+        n_c, kind_c, fric_c = int(shape[0]), int(shape[2]), float(shape[9])
+        tanh_c, width_c = bool(shape[10]), int(shape[11])
 
-        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh):
-            jit_law(li.Context(nm.n, dt, o, q, qd, r, rd, rdd, st, sn, tau, tanh), make_g(g),
-                    nm, make_d(dg), lanes)
+        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh, diag):
+            m = li.Model(kind_c, n_c, nm.params, nm.W, nm.A, nm.RB, nm.S, nm.T, nm.M, fric_c)
+            jit_law(li.Context(n_c, dt, o, q, qd, r, rd, rdd, st, sn, tau, tanh_c, diag),
+                    make_g(g), m, make_d(dg), range(width_c))
     else:                                   # the older per-lane form
-        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh):
+        def control(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh, diag):
             for l in lanes:
                 jit_law(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, tanh)
 

@@ -80,4 +80,4 @@ def sliding_output_n(nm, q, qd, g, k_off, accel_units, tau, dg, l):
     ``g[k_off:k_off + n]`` (dg[n+1:2n+1])."""
     n = nm[1]
     _li.sliding_tail(nm, q, qd, tau, g[k_off:k_off + n], accel_units, dg[0:n], dg[n:n + 1],
-                     dg[n + 1:2 * n + 1], (l,))
+                     dg[n + 1:2 * n + 1], (l,), True)

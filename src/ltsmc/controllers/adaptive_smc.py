@@ -49,11 +49,12 @@ def adaptive_smc_law_n(c, g, m, d, lanes):
     for i in range(c.n):
         for l in lanes:
             d.S[i, l] = m.S[i, l]
-    li.mass_matrix(m, lanes)
-    li.lyapunov(m, d.V, lanes)
-    for i in range(c.n):
-        for l in lanes:
-            d.eta[i, l] = c.sn[i, l] / m.M[i, i, l]
+    if c.diagnose:                      # diagnostics only (Context.diagnose)
+        li.mass_matrix(m, lanes)
+        li.lyapunov(m, d.V, lanes)
+        for i in range(c.n):
+            for l in lanes:
+                d.eta[i, l] = c.sn[i, l] / m.M[i, i, l]
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,14 @@ controller class's ``law_n``.  It reads
   gain of width 1 is ``g.K_alpha[0, l]``);
 * ``m``, the controller's nominal model (a :class:`Model` workspace) through the calls
   below: :func:`model_torque`, :func:`mass_matrix`, :func:`lyapunov`,
-  :func:`sliding_output`;
+  :func:`lyapunov_output`, :func:`sliding_output`;
 * ``d``, the diagnostics by the names the class declares in ``diagnostics``
-  (``d.S[i, l]``, ``d.V[0, l]``), which the law writes.
+  (``d.S[i, l]``, ``d.V[0, l]``), which the law writes.  They are outputs: on a sample
+  whose diagnostics nobody reads (``c.diagnose`` False: the compiled engine neither
+  records this sample nor is it a step sample, where the metrics read ``eta``) a law may
+  leave out work done only for them (:func:`sliding_output` and :func:`lyapunov_output`
+  then skip the CRBA of ``V`` and ``eta``, and the rows keep their last values).  A law
+  must not read them back.
 
 ``l`` runs over ``lanes``: the runs of a block inside the compiled engine (``range(64)``)
 and ``(slice(None),)`` in numpy (every run at once).  A law loops ``for l in lanes``
@@ -39,7 +44,8 @@ from ..arms import _rbd as R
 from ..models import _puma560_formulas as F
 
 __all__ = ["Context", "Model", "SIGN", "SAT", "TANH", "EXPLICIT", "switch", "power",
-           "integrate_error", "model_torque", "mass_matrix", "lyapunov", "sliding_output",
+           "integrate_error", "model_torque", "mass_matrix", "lyapunov", "lyapunov_output",
+           "sliding_output",
            "named_rows", "is_lanes_law", "nominal", "friction_flag"]
 
 JIT = dict(error_model="numpy")
@@ -65,6 +71,7 @@ class Context(NamedTuple):
     sn: np.ndarray          # (n_state, lanes) its new state (write every row)
     tau: np.ndarray         # (n, lanes) torque, N m (write)
     allow_tanh: bool        # whether tanh may be reached (see ``switch``)
+    diagnose: bool = True   # whether this sample's diagnostics are read (see below)
 
 
 class Model(NamedTuple):
@@ -192,21 +199,35 @@ def lyapunov(m, out, lanes):
 
 
 @register_jitable(**JIT)
+def lyapunov_output(m, c, V_out, lanes):
+    """The diagnostic ``V_out[0, l] = 1/2 S^T M^ S`` (:func:`mass_matrix`, then
+    :func:`lyapunov`) on the samples whose diagnostics are read (``c.diagnose``);
+    elsewhere nothing is computed and ``V_out`` keeps its last values."""
+    if c.diagnose:
+        mass_matrix(m, lanes)
+        lyapunov(m, V_out, lanes)
+
+
+@register_jitable(**JIT)
 def sliding_output(m, c, k, accel_units, S_out, V_out, eta_out, lanes):
     """The common tail of the sliding laws: the torque as :func:`model_torque`, and the
     diagnostics ``S``, ``V = 1/2 S^T M^ S`` and the reaching rate of the switching gains
     ``k (n, lanes)``: ``K_i / M^_ii`` (torque units) or ``K_i`` (acceleration units)."""
-    sliding_tail(m, c.q, c.qd, c.tau, k, accel_units, S_out, V_out, eta_out, lanes)
+    sliding_tail(m, c.q, c.qd, c.tau, k, accel_units, S_out, V_out, eta_out, lanes,
+                 c.diagnose)
 
 
 @register_jitable(**JIT)
-def sliding_tail(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes):
-    """:func:`sliding_output` on explicit arrays."""
+def sliding_tail(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes, diagnose):
+    """:func:`sliding_output` on explicit arrays; ``diagnose`` False leaves ``V`` and
+    ``eta`` as they were (``Context.diagnose``)."""
     kind, n, ph, W, A, RB, S, T, M = m[:9]
     torque_of(m, q, qd, tau, accel_units, lanes)
     for i in range(n):
         for l in lanes:
             S_out[i, l] = S[i, l]
+    if not diagnose:            # V and eta read by nobody at this sample: no CRBA for them
+        return
     mass_matrix(m, lanes)
     lyapunov(m, V_out, lanes)
     u = 1.0 * accel_units

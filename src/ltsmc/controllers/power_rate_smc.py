@@ -43,8 +43,7 @@ def power_rate_law_n(c, g, m, d, lanes):
             m.RB[i, l] = g.k[i, l] * li.power(np.abs(s), alpha[l]) * np.sign(s)
             d.S[i, l] = s
     li.model_torque(m, c, 1, lanes)
-    li.mass_matrix(m, lanes)
-    li.lyapunov(m, d.V, lanes)
+    li.lyapunov_output(m, c, d.V, lanes)
 
 
 @dataclass(frozen=True)

@@ -45,8 +45,7 @@ def quasi_continuous_law_n(c, g, m, d, lanes):
             d.S[i, l] = e
             d.nu[i, l] = nu
     li.model_torque(m, c, 1, lanes)
-    li.mass_matrix(m, lanes)
-    li.lyapunov(m, d.V, lanes)
+    li.lyapunov_output(m, c, d.V, lanes)
 
 
 @dataclass(frozen=True)

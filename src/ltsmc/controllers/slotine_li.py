@@ -95,8 +95,7 @@ def slotine_li_law_n(c, g, m, d, lanes):
             d.theta_g[i, l] = tg
             m.S[i, l] = s
             c.tau[i, l] = td * yd + tg * yg + g.K_D[i, l] * s
-    li.mass_matrix(m, lanes)
-    li.lyapunov(m, d.V, lanes)
+    li.lyapunov_output(m, c, d.V, lanes)
 
 
 @dataclass(frozen=True)

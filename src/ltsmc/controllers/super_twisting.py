@@ -51,8 +51,7 @@ def super_twisting_law_n(c, g, m, d, lanes):
             d.S[i, l] = s
             d.z[i, l] = z
     li.model_torque(m, c, 0, lanes)
-    li.mass_matrix(m, lanes)
-    li.lyapunov(m, d.V, lanes)
+    li.lyapunov_output(m, c, d.V, lanes)
 
 
 @dataclass(frozen=True)

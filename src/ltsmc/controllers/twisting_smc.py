@@ -57,8 +57,7 @@ def twisting_law_n(c, g, m, d, lanes):
     for l in lanes:
         c.sn[2 * n, l] = 1.0 + 0.0 * c.st[2 * n, l]
     li.model_torque(m, c, 1, lanes)
-    li.mass_matrix(m, lanes)
-    li.lyapunov(m, d.V, lanes)
+    li.lyapunov_output(m, c, d.V, lanes)
 
 
 @dataclass(frozen=True)
