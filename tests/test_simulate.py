@@ -187,6 +187,34 @@ def test_references_have_analytic_derivatives():
     np.testing.assert_allclose(q[:, 0], [0.0, 2.5, 5.0])
 
 
+def test_inputs_take_the_c_librarys_pow_exp_log_on_every_machine():
+    """numpy's AVX-512 pow, exp and log differ from the C library's by an ulp on some
+    inputs (ltsmc._libm); the compiled engine calls the C library. The quintic reference,
+    the tuning's decoded gains and the reference engine's powers must be the C library's
+    bits, or a quantising encoder turns the ulp into a count (the golden Panda and UR5
+    cases parted by 1e-8 rad on an AVX-512 machine before)."""
+    import math
+    from ltsmc import _libm
+    from ltsmc.controllers import interface as li
+    from ltsmc.tuning.spec import Param
+    rng = np.random.default_rng(0)
+    s = rng.uniform(0.0, 1.0, 4000)
+    x = rng.uniform(-5.0, 5.0, 4000)
+    assert _libm.power(s, 3.0).tolist() == [math.pow(v, 3.0) for v in s]
+    assert li.power(s, 0.7).tolist() == [math.pow(v, 0.7) for v in s]
+    assert _libm.exp(x).tolist() == [math.exp(v) for v in x]
+    assert _libm.log(s).tolist() == [math.log(v) for v in s]
+    assert _libm.exp(np.array([1e4]))[0] == math.inf          # overflow: inf, no raise
+    ref = Quintic(initial=(0.0,), final=(0.3,), time=0.5, duration=1.0, joints=1)
+    t = np.arange(2001) * 1e-3
+    u = np.clip((t - 0.5) / 1.0, 0.0, 1.0)
+    expect = [0.3 * (math.pow(v, 3.0) * (10.0 - 15.0 * v + 6.0 * v**2)) for v in u]
+    assert ref.evaluate(t)[0][:, 0].tolist() == expect
+    p = Param("controller.K", 0.1, 100.0, True, 1)
+    lo, hi = math.log(0.1), math.log(100.0)
+    assert p.from_unit(s).tolist() == [math.exp(lo + v * (hi - lo)) for v in s]
+
+
 def test_plant_mismatch_uses_the_plant_not_the_nominal_model():
     same = simulate(ComputedTorque(), duration=3.0)
     other = simulate(ComputedTorque(), duration=3.0, plant=Puma560Constants.link_consistent())

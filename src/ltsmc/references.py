@@ -12,6 +12,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _libm
 from ._validation import ParameterError, nonneg, per_joint, positive
 
 __all__ = ["Reference", "Step", "Quintic", "Sine"]
@@ -90,7 +91,8 @@ class Quintic:
         T = self.duration
         s = np.clip((tt - self.time) / T, 0.0, 1.0)
         inside = (tt > self.time) & (tt < self.time + T)
-        pos = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+        # s**3 by the C library's pow: numpy's own differs by an ulp on AVX-512 (_libm)
+        pos = _libm.power(s, 3.0) * (10.0 - 15.0 * s + 6.0 * s**2)
         vel = np.where(inside, 30.0 * s**2 * (1.0 - s) ** 2 / T, 0.0)
         acc = np.where(inside, 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / T**2, 0.0)
         d = np.asarray(self.final) - np.asarray(self.initial)

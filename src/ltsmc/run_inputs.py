@@ -10,6 +10,7 @@ children 0, 1 and 2 drive the disturbance, the plant uncertainty and the measure
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -181,7 +182,7 @@ def _actuator_info(mode: int, dt: float, lim: np.ndarray, step: np.ndarray,
     the loop's actuator arrays (``Actuator.arrays``)."""
     if not mode:
         return {}
-    lag = [(-dt / np.log(1.0 - x)) if 0.0 < x < 1.0 else 0.0 for x in alpha]
+    lag = [(-dt / math.log(1.0 - x)) if 0.0 < x < 1.0 else 0.0 for x in alpha]
     out = {"torque_limit": lim.tolist(), "rate_limit": (step / dt).tolist(), "lag": lag}
     if vmax is not None and np.isfinite(vmax).any():
         out["speed_limit"] = vmax.tolist()

@@ -33,13 +33,13 @@ the paper's PUMA (the explicit model, ``m.kind == EXPLICIT``) and on any arm (RN
 
 from __future__ import annotations
 
-import math
 from collections import namedtuple
 from typing import NamedTuple
 
 import numpy as np
 from numba.extending import overload, register_jitable
 
+from .. import _libm
 from ..arms import _rbd as R
 from ..models import _puma560_formulas as F
 
@@ -106,21 +106,12 @@ def _switch(code, s, phi, allow_tanh):
 switch = _switch
 
 
-def _pow(x: float, p: float) -> float:
-    try:
-        return math.pow(x, p)
-    except OverflowError:                  # a diverging run: inf, as the compiled pow gives
-        return math.inf
-
-
-_math_pow = np.frompyfunc(_pow, 2, 1)
-
-
 def power(x, p):
     """``x ** p`` for ``x >= 0`` and a fractional ``p``, the same to the last bit in numpy
     and in the compiled engine: both are the C library's ``pow`` (numpy's own vectorised
-    power differs from it by an ulp on some machines, which would part the two engines)."""
-    return np.asarray(_math_pow(x, p), dtype=np.float64)
+    power differs from it by an ulp on some machines, which would part the two engines;
+    :mod:`ltsmc._libm`)."""
+    return _libm.power(x, p)
 
 
 @overload(power, jit_options=JIT)
