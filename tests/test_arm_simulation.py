@@ -209,3 +209,44 @@ def test_blocks_of_runs_equal_the_reference_and_single_runs():
     assert not np.array_equal(b.q[0], b.q[last])        # the runs do differ
     alone = simulate(SMC(model=arm), runs=[last], **kw)
     np.testing.assert_array_equal(alone.q[0], b.q[last])
+
+
+def test_an_arm_file_is_read_once_per_version_of_the_file(tmp_path):
+    """A tuning re-validates its scenario for every candidate: the arm file is read once
+    per version (size and modification time); a changed file is read again, and a
+    caller's description is its own (its per-law defaults are not shared)."""
+    import os
+    from ltsmc.arms.description import read_arm_file
+    src = (arms.__path__[0] + "/shipped/planar-2.toml")
+    p = tmp_path / "arm.toml"
+    p.write_text(open(src).read())
+    a, b = read_arm_file(p), read_arm_file(p)
+    assert a == b and a.defaults == b.defaults and a.defaults is not b.defaults
+    a.defaults["smc"] = {"K": 1.0}
+    assert read_arm_file(p).defaults.get("smc") != {"K": 1.0}
+    text = open(src).read().replace('name = "planar-2"', 'name = "planar-2b"')
+    assert text != open(src).read()
+    p.write_text(text)
+    st = p.stat()
+    os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    assert read_arm_file(p).name == "planar-2b"
+
+
+def test_the_one_sample_layer_warning_is_the_controllers_not_a_batch_of_gains():
+    """The warning that S crosses the boundary layer in one sample speaks of the
+    controller's gains; a batch with per-run gains (a tuning's candidates) runs other
+    gains, and warns of none."""
+    import warnings
+    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+    from ltsmc.simulate import simulate_metrics
+    sc = load_scenario(shipped_scenario_path("panda-real-quintic")).replace(
+        {"simulation.duration": 0.01})
+    with pytest.warns(UserWarning, match="crosses the boundary layer in one sample"):
+        sc.run(engine_name="reference")
+    G = np.repeat(sc.controller.gains_vector()[None], 2, axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = simulate_metrics(sc.controller, sc.reference, sc.disturbance, sc.plant,
+                             duration=0.01, control_dt=0.001, runs=[0, 1], gains=G,
+                             actuator=sc.actuator, sensor=sc.sensor, engine_name="reference")
+    assert m.itae.shape == (2, 7)

@@ -153,7 +153,9 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                                                    dtype=np.float64)
     q0 = np.ascontiguousarray(np.broadcast_to(start, (n_runs, n)))
     qd0 = np.zeros((n_runs, n))
-    _warn_if_the_layer_is_crossed_in_one_sample(controller, start, float(control_dt))
+    if gains is None:   # per-run gains (a tuning's candidates) are not the controller's:
+        # its warning would speak of one candidate, once per generation
+        _warn_if_the_layer_is_crossed_in_one_sample(controller, start, float(control_dt))
     if getattr(type(controller), "law_n", None) is None:
         raise ParameterError("controller", f"{type(controller).__qualname__} has no n-joint "
                              "law (law_n); it runs on the PUMA 560 model only",

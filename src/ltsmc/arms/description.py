@@ -33,8 +33,10 @@ Arm file format (SI units: m, rad, kg, kg m^2, N m s/rad, N m)::
 
 from __future__ import annotations
 
+import copy
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -273,8 +275,25 @@ def _link(i: int, t: Any) -> Link:
 
 
 def read_arm_file(path: str | Path) -> ArmDescription:
-    """Read an arm TOML file (format in this module's docstring)."""
+    """Read an arm TOML file (format in this module's docstring).  A file is read and
+    checked once per version (its size and modification time): a tuning re-validates
+    its scenario, and so reads its arm, for every candidate (0.1 s of a Panda
+    generation's 0.55 s, measured with cProfile, before)."""
     path = Path(path)
+    try:
+        st = path.stat()
+    except OSError:
+        return _read_arm_file(path)    # read_toml names the file that is not there
+    desc = _read_arm_file_once(str(path.resolve()), st.st_mtime_ns, st.st_size)
+    return replace(desc, defaults=copy.deepcopy(desc.defaults))
+
+
+@lru_cache(maxsize=64)
+def _read_arm_file_once(path: str, mtime_ns: int, size: int) -> ArmDescription:
+    return _read_arm_file(Path(path))
+
+
+def _read_arm_file(path: Path) -> ArmDescription:
     data = read_toml(path, "arm")
     unknown = sorted(set(data) - _ARM_KEYS)
     if unknown:

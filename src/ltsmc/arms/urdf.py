@@ -26,6 +26,7 @@ prismatic joints move; a prismatic one needs its ``<limit>``), a ``lock`` or
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -217,6 +218,15 @@ def _lock_positions(robot, lock: dict, moving: set, where: str) -> dict[str, flo
     return pos
 
 
+@lru_cache(maxsize=16)
+def _parse(path: str, mtime_ns: int, size: int):
+    """yourdfpy's parse of a URDF file, once per version of the file (a tuning validates
+    its scenario, and so reads its arm, for every candidate); read only, never changed."""
+    import yourdfpy
+    return yourdfpy.URDF.load(path, build_scene_graph=False, load_meshes=False,
+                              build_collision_scene_graph=False, load_collision_meshes=False)
+
+
 def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | None = None,
               where: str = "robot", lock: dict | None = None,
               joints: list[str] | None = None) -> ArmDescription:
@@ -233,9 +243,8 @@ def read_urdf(path: str | Path, base_link: str | None = None, tip_link: str | No
     if not path.is_file():
         raise ParameterError(f"{where}.urdf", "no such file", str(path))
     try:
-        urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
-                                  build_collision_scene_graph=False,
-                                  load_collision_meshes=False)
+        st = path.stat()
+        urdf = _parse(str(path.resolve()), st.st_mtime_ns, st.st_size)
     except Exception as err:   # yourdfpy raises several types for malformed files
         raise ParameterError(f"{where}.urdf", f"cannot parse {path.name}: {err}",
                              show_value=False) from None
