@@ -281,3 +281,16 @@ def test_scenarios_list_wraps_descriptions_instead_of_cutting(capsys):
     out = capsys.readouterr().out
     joined = " ".join(ln.strip() for ln in out.splitlines())
     assert "sign switching (no boundary layer" in joined   # the whole comment block
+
+
+def test_every_commands_help_prints_as_written():
+    """argparse %-formats argument help but not a parser's description: a "%%" written in
+    a description is printed as "%%" (the plot and explore pages showed "95 %%")."""
+    import argparse
+    from ltsmc.cli import build_parser
+    p = build_parser()
+    subs = [a for a in p._actions if isinstance(a, argparse._SubParsersAction)][0]
+    for name, sp in subs.choices.items():
+        text = sp.format_help()
+        assert "%%" not in text, name
+        assert "%(" not in text, name

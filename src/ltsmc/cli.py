@@ -254,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Draw one quantity of saved runs (folders written by "
                                     "`ltsmc run`, or trajectory.npz files), joints as rows, "
                                     "the legend from their scenario names; a batch is drawn "
-                                    "as its mean with a 5-95 %% band.")
+                                    "as its mean with a 5-95 % band.")
     pl.add_argument("dirs", nargs="+", metavar="DIR", help="run folders or .npz files")
     pl.add_argument("--out", required=True, help="output PNG file")
     pl.add_argument("--quantity", default="q",

@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
                         description="Serve a page on 127.0.0.1 that runs the scenario's "
                                     "seeds on every change of a gain and draws q, the "
                                     "torque and S with their spread, and the metrics with "
-                                    "95 %% intervals (docs/explore.md).")
+                                    "95 % intervals (docs/explore.md).")
     ex.add_argument("scenario", help="a scenario .toml or a shipped name")
     ex.add_argument("--port", type=int, default=8765, help="port (default 8765)")
     ex.add_argument("--host", help="listen on this address instead of 127.0.0.1 (warns)")
