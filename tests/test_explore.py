@@ -183,3 +183,20 @@ def test_without_the_web_extra_the_command_says_what_to_install(monkeypatch, cap
     assert capsys.readouterr().err.strip() == (
         "error: explore: needs the web extra: pip install 'ltsmc[explore]' (uvicorn is "
         "missing)")
+
+
+def test_measure_times_updates_through_a_child_server_and_leaves_the_folder_clean(
+        tmp_path, monkeypatch, capsys):
+    """``ltsmc explore --measure N``: N updates through the JSON interface of a server in
+    a child process, the round trip and the simulation's share; the scenario the child
+    serves lies in a temporary folder, not in the folder the command was started from
+    (it had written .explore/measured-scenario.toml there)."""
+    from ltsmc.explore.measure import measure
+    monkeypatch.chdir(tmp_path)
+    base = load_scenario(shipped_scenario_path("paper-smc-noise")).replace(SHORT)
+    res = measure(Desk(base, seeds=8), 3)
+    assert res["updates"] == 3 and res["runs"] == 8
+    trip, sim = res["round_trip_ms"], res["simulation_ms"]
+    assert 0 < sim["median"] <= trip["median"] and trip["median"] <= trip["p90"]
+    assert "3 updates: round trip median" in capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []

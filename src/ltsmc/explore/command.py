@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if args.measure or args.screenshot:
         from .measure import measure, screenshot
         if args.measure:
-            res = measure(desk, args.measure, args.save_dir)
+            res = measure(desk, args.measure)      # in a temporary folder
             if args.json:
                 print(json.dumps(res))
         if args.screenshot:

@@ -73,12 +73,16 @@ class _Child:
         self.proc.wait(10)
 
 
-def measure(desk: Desk, n: int = 20, save_dir: str | Path = ".") -> dict:
+def measure(desk: Desk, n: int = 20, save_dir: str | Path | None = None) -> dict:
     """Latency of ``n`` updates through the JSON interface of a server in a child
-    process (one joint's traces, as the page asks); prints and returns it."""
+    process (one joint's traces, as the page asks); prints and returns it.  The child
+    serves a copy of the scenario in a temporary folder (``save_dir``, when given, holds
+    it instead): a measurement leaves nothing in the folder it was started from."""
+    import tempfile
     key = next(c for c in desk.describe()["controls"] if c["kind"] in ("joints", "number"))
     base = key["value"]
-    with _Child(desk, Path(save_dir) / ".explore") as srv:
+    with tempfile.TemporaryDirectory(prefix="ltsmc-measure-") as tmp, \
+            _Child(desk, Path(save_dir) if save_dir is not None else Path(tmp)) as srv:
         _post(srv.url + "/api/run", {"overrides": {}, "joints": [0]})   # warm-up
         trip, sim = [], []
         for i in range(n):
