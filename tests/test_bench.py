@@ -97,3 +97,40 @@ def test_bench_arm_rows_and_the_explicit_model_refused():
     res = subprocess.run([sys.executable, "-m", "ltsmc.cli", "bench", "--arm", "puma560"],
                          capture_output=True, text=True)
     assert res.returncode == 2 and res.stderr.strip().startswith("error: --arm:")
+
+
+def test_bench_cold_times_each_provider_on_an_empty_cache_of_its_own(monkeypatch, tmp_path):
+    """``ltsmc bench --cold``'s plumbing (the compiles themselves take minutes: run it by
+    hand): each provider's short run goes to a fresh process whose kernel cache is an
+    empty folder of its own, not the user's; compile_s is cold minus the best warm run."""
+    import os
+    from pathlib import Path
+
+    from ltsmc import bench_cold
+    seen = []
+    walls = iter([50.0, 3.0, 2.5, 20.0, 2.0, 2.2])
+
+    def fake_wall(cmd, cwd, env):
+        cache = Path(env["NUMBA_CACHE_DIR"])
+        scen = Path(cmd[cmd.index("run") + 1]).read_text()
+        seen.append((cache, cache.exists() and any(cache.iterdir()), scen))
+        cache.mkdir(exist_ok=True)
+        (cache / "kernel.nbi").write_text("")          # the first run fills its cache
+        return next(walls)
+
+    monkeypatch.setattr(bench_cold, "_wall", fake_wall)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "users-cache"))
+    rows = bench_cold.cold_compile()
+    assert list(rows) == list(bench_cold.COLD_SCENARIOS)
+    first, second = rows.values()
+    assert (first["cold_s"], first["warm_s"], first["compile_s"]) == (50.0, 2.5, 47.5)
+    assert (second["cold_s"], second["warm_s"], second["compile_s"]) == (20.0, 2.0, 18.0)
+    assert [filled for _, filled, _ in seen] == [False, True, True] * 2
+    assert len({c for c, _, _ in seen}) == 2                      # a cache per provider
+    assert all(c != tmp_path / "users-cache" for c, _, _ in seen)
+    assert not (tmp_path / "users-cache").exists()
+    assert all("duration = 0.05" in s and s.count("duration = ") == 1 for _, _, s in seen)
+    assert 'arm = "puma560-6"' in seen[3][2] and "[robot]" not in seen[0][2]
+    text = bench_cold.format_cold_report(rows)
+    assert "47.50" in text and "puma560-6-smc" in text
+    assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "users-cache")

@@ -207,6 +207,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_report, run_bench
     from .bench_arm import format_arm_report, run_arm_bench
 
+    if args.cold:
+        from .bench_cold import cold_compile, format_cold_report
+        rows = cold_compile(progress=None if args.json else
+                            (lambda m: print(m, file=sys.stderr, flush=True)))
+        print(json.dumps(rows, indent=2) if args.json else format_cold_report(rows))
+        return 0
     if args.arm:
         r = run_arm_bench(args.arm, repeat=max(1, args.repeat), with_rtb=not args.no_rtb,
                           batch=args.batch, duration=args.duration, threads=args.threads)
@@ -348,6 +354,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--arm", default=None, help="instead: forward dynamics of this arm "
                    "(compiled, numpy, roboticstoolbox) per evaluation, and --batch runs x "
                    "--duration s of its shipped <arm>-smc scenario")
+    b.add_argument("--cold", action="store_true",
+                   help="instead: the compile time of each dynamics provider's kernel (a "
+                   "short shipped run in a fresh process on an empty kernel cache, minus "
+                   "the same run warm; minutes on a slow machine)")
     b.add_argument("--no-processes", action="store_true",
                    help="skip the fresh-process rows (whole run, start-up)")
     b.set_defaults(func=_cmd_bench)

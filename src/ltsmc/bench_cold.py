@@ -1,0 +1,77 @@
+"""``ltsmc bench --cold``: what a first run waits for while its kernels compile, per
+dynamics provider (a module of its own: the kernels' cache key hashes every module that
+holds compiled code, and this one holds none).
+
+Each provider's shipped scenario, cut to 0.05 s, runs as ``ltsmc run --no-figure`` in a
+fresh process on an empty kernel cache (its own ``NUMBA_CACHE_DIR``), then twice more on
+the cache it filled; ``compile_s`` is the cold run minus the best warm one: the compiling
+of every kernel the run needs and numba's writing of its cache, without the start-up,
+the simulation and the files, which both runs share.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Callable
+
+from .bench import _WRAPPER, SCENARIO
+
+__all__ = ["COLD_SCENARIOS", "cold_compile", "format_cold_report"]
+
+#: per dynamics provider, the shipped scenario whose first run compiles its kernel
+COLD_SCENARIOS = {"explicit (the paper's PUMA)": SCENARIO,
+                  "rigid-body (puma560-6)": "puma560-6-smc"}
+
+
+def _wall(cmd: list[str], cwd: str, env: dict[str, str]) -> float:
+    """Wall time (s) of ``cmd`` as a fresh process under ``env``."""
+    out = subprocess.run([sys.executable, "-c", _WRAPPER, *cmd], cwd=cwd, check=True,
+                         capture_output=True, text=True, env=env).stdout
+    r = json.loads(out)
+    if r["rc"] != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {r['err']}")
+    return float(r["wall"])
+
+
+def cold_compile(progress: Callable[[str], None] | None = None,
+                 scenarios: dict[str, str] | None = None) -> dict[str, dict[str, Any]]:
+    """Per provider (``scenarios``: label -> shipped scenario name, by default
+    :data:`COLD_SCENARIOS`): ``cold_s`` (the first run on an empty cache), ``warm_s``
+    (the best of two more on the cache it filled) and ``compile_s``, their difference.
+    Minutes on a slow machine, which is why only ``ltsmc bench --cold`` runs it."""
+    from .experiments.scenario import shipped_scenario_path
+    rows: dict[str, dict[str, Any]] = {}
+    for label, name in (scenarios or COLD_SCENARIOS).items():
+        if progress:
+            progress(f"cold compile: {label}, {name}, on an empty kernel cache ...")
+        with tempfile.TemporaryDirectory() as tmp:
+            text = shipped_scenario_path(name).read_text()
+            short = Path(tmp, "short.toml")
+            short.write_text(re.sub(r"(?m)^duration = .*$", "duration = 0.05", text,
+                                    count=1))
+            env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp, "kernels"))}
+            run = [sys.executable, "-m", "ltsmc.cli", "run", str(short), "--out", "out",
+                   "--overwrite", "--no-figure"]
+            cold = _wall(run, tmp, env)
+            warm = min(_wall(run, tmp, env) for _ in range(2))
+        rows[label] = {"scenario": name, "cold_s": cold, "warm_s": warm,
+                       "compile_s": cold - warm}
+    return rows
+
+
+def format_cold_report(rows: dict[str, dict[str, Any]]) -> str:
+    """The cold-compile rows as a text table."""
+    lines = ["cold compile per dynamics provider (a 0.05 s run, fresh process, empty "
+             "kernel cache)", "",
+             f"{'provider':<32}{'scenario':<18}{'cold [s]':>10}{'warm [s]':>10}"
+             f"{'compile [s]':>13}"]
+    for label, r in rows.items():
+        lines.append(f"{label:<32}{r['scenario']:<18}{r['cold_s']:>10.2f}"
+                     f"{r['warm_s']:>10.2f}{r['compile_s']:>13.2f}")
+    return "\n".join(lines)
