@@ -134,3 +134,6 @@ def test_bench_cold_times_each_provider_on_an_empty_cache_of_its_own(monkeypatch
     text = bench_cold.format_cold_report(rows)
     assert "47.50" in text and "puma560-6-smc" in text
     assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "users-cache")
+    res = subprocess.run([sys.executable, "-m", "ltsmc.cli", "bench", "--cold", "--arm",
+                          "panda"], capture_output=True, text=True)
+    assert res.returncode == 2 and res.stderr.strip().startswith("error: --cold:")

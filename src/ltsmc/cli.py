@@ -208,6 +208,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench_arm import format_arm_report, run_arm_bench
 
     if args.cold:
+        if args.arm:
+            raise ParameterError("--cold", "times both dynamics providers on shipped "
+                                 "scenarios of its own; leave out --arm", args.arm)
         from .bench_cold import cold_compile, format_cold_report
         rows = cold_compile(progress=None if args.json else
                             (lambda m: print(m, file=sys.stderr, flush=True)))
