@@ -110,15 +110,15 @@ def test_bench_cold_times_each_provider_on_an_empty_cache_of_its_own(monkeypatch
     seen = []
     walls = iter([50.0, 3.0, 2.5, 20.0, 2.0, 2.2])
 
-    def fake_wall(cmd, cwd, env):
+    def fake_process(cmd, cwd, env):
         cache = Path(env["NUMBA_CACHE_DIR"])
         scen = Path(cmd[cmd.index("run") + 1]).read_text()
         seen.append((cache, cache.exists() and any(cache.iterdir()), scen))
         cache.mkdir(exist_ok=True)
         (cache / "kernel.nbi").write_text("")          # the first run fills its cache
-        return next(walls)
+        return next(walls), 100.0                      # wall, peak RSS
 
-    monkeypatch.setattr(bench_cold, "_wall", fake_wall)
+    monkeypatch.setattr(bench_cold, "_process", fake_process)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "users-cache"))
     rows = bench_cold.cold_compile()
     assert list(rows) == list(bench_cold.COLD_SCENARIOS)

@@ -181,14 +181,16 @@ print(json.dumps({"wall": wall, "rc": res.returncode, "err": res.stderr.decode()
 """
 
 
-def _process(cmd: list[str], cwd: str) -> tuple[float, float]:
-    """Wall time (s) and peak resident memory (MB) of one fresh process.
+def _process(cmd: list[str], cwd: str, env: dict[str, str] | None = None
+             ) -> tuple[float, float]:
+    """Wall time (s) and peak resident memory (MB) of one fresh process (``env``: its
+    environment, this process's when None).
 
     The process is started from a small wrapper process: a child forked directly from
     this (large) process would report this process's memory as its own peak."""
     import json
     out = subprocess.run([sys.executable, "-c", _WRAPPER, *cmd], cwd=cwd, check=True,
-                         capture_output=True, text=True).stdout
+                         capture_output=True, text=True, env=env).stdout
     r = json.loads(out)
     if r["rc"] != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed: {r['err']}")

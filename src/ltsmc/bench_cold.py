@@ -1,6 +1,5 @@
 """``ltsmc bench --cold``: what a first run waits for while its kernels compile, per
-dynamics provider (a module of its own: the kernels' cache key hashes every module that
-holds compiled code, and this one holds none).
+dynamics provider (fresh processes timed by :func:`ltsmc.bench._process`).
 
 Each provider's shipped scenario, cut to 0.05 s, runs as ``ltsmc run --no-figure`` in a
 fresh process on an empty kernel cache (its own ``NUMBA_CACHE_DIR``), then twice more on
@@ -11,32 +10,20 @@ the simulation and the files, which both runs share.
 
 from __future__ import annotations
 
-import json
 import os
 import re
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
-from .bench import _WRAPPER, SCENARIO
+from .bench import SCENARIO, _process
 
 __all__ = ["COLD_SCENARIOS", "cold_compile", "format_cold_report"]
 
 #: per dynamics provider, the shipped scenario whose first run compiles its kernel
 COLD_SCENARIOS = {"explicit (the paper's PUMA)": SCENARIO,
                   "rigid-body (puma560-6)": "puma560-6-smc"}
-
-
-def _wall(cmd: list[str], cwd: str, env: dict[str, str]) -> float:
-    """Wall time (s) of ``cmd`` as a fresh process under ``env``."""
-    out = subprocess.run([sys.executable, "-c", _WRAPPER, *cmd], cwd=cwd, check=True,
-                         capture_output=True, text=True, env=env).stdout
-    r = json.loads(out)
-    if r["rc"] != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed: {r['err']}")
-    return float(r["wall"])
 
 
 def cold_compile(progress: Callable[[str], None] | None = None,
@@ -58,8 +45,8 @@ def cold_compile(progress: Callable[[str], None] | None = None,
             env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp, "kernels"))}
             run = [sys.executable, "-m", "ltsmc.cli", "run", str(short), "--out", "out",
                    "--overwrite", "--no-figure"]
-            cold = _wall(run, tmp, env)
-            warm = min(_wall(run, tmp, env) for _ in range(2))
+            cold = _process(run, tmp, env)[0]
+            warm = min(_process(run, tmp, env)[0] for _ in range(2))
         rows[label] = {"scenario": name, "cold_s": cold, "warm_s": warm,
                        "compile_s": cold - warm}
     return rows
