@@ -288,6 +288,58 @@ def test_the_panda_example_tuning_file_stays_valid():
         "adaptive-smc": 10, "computed-torque": 14}
 
 
+@pytest.mark.parametrize("tuning", ["examples/panda-fair/tune.toml",
+                                    "src/ltsmc/tuning/shipped/paper-fair-real.toml"])
+def test_a_candidates_controller_is_the_one_its_whole_scenario_builds(tuning):
+    """A generation builds its first candidate's whole scenario and only the controller of
+    the others (``Scenario.controller_with``): the same law, fields and gains, to the bit,
+    as each candidate's own ``replace``; a change outside ``controller.*`` is refused."""
+    import cmaes
+    from pathlib import Path
+    tu = load_tuning(Path(__file__).resolve().parents[1] / tuning)
+    for law in tu.laws:
+        opt = cmaes.CMA(mean=np.full(tu.dim(law), 0.5), sigma=0.3, seed=3,
+                        bounds=np.tile([0.0, 1.0], (tu.dim(law), 1)), population_size=4)
+        changes = [tu.decode(law, opt.ask()) for _ in range(4)]
+        first = tu.base.replace(changes[0])
+        for ch in changes[1:]:
+            whole, alone = tu.base.replace(ch).controller, first.controller_with(ch)
+            assert type(whole) is type(alone) and repr(whole) == repr(alone), law
+            np.testing.assert_array_equal(whole.gains_vector(), alone.gains_vector())
+        assert not np.array_equal(first.controller.gains_vector(),
+                                  first.controller_with(changes[1]).gains_vector())
+    with pytest.raises(ParameterError, match="simulation.duration"):
+        tu.base.controller_with({"simulation.duration": 1.0})
+
+
+def test_the_candidates_summaries_are_the_means_over_their_seeds():
+    """``_score`` takes every candidate's mean of each metric over its seeds in one call
+    per metric; it equals the mean taken candidate by candidate, NaNs (a diverged run, a
+    joint that never settles) left out and an all-NaN candidate NaN."""
+    import json
+    import warnings
+    from types import SimpleNamespace
+
+    from ltsmc.metrics import METRIC_FIELDS
+    from ltsmc.tuning.scoring import _score
+    rng = np.random.default_rng(0)
+    pop, seeds, n = 5, 3, 4
+    m = {}
+    for name in METRIC_FIELDS:
+        a = rng.standard_normal((pop * seeds, n)) * 10.0 ** rng.uniform(-6, 6, (pop * seeds, n))
+        a[rng.random(a.shape) < 0.2] = np.nan
+        a[3:6] = np.nan                                  # candidate 1: every run diverged
+        m[name] = a
+    tu = SimpleNamespace(seeds=seeds, objective={"itae": 1.0}, constraints={})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        one_by_one = [{name: np.nanmean(m[name][c * seeds:(c + 1) * seeds], axis=0).tolist()
+                       for name in METRIC_FIELDS} for c in range(pop)]
+    summaries = _score(tu, SimpleNamespace(**m), pop)[3]
+    assert json.dumps(summaries) == json.dumps(one_by_one)    # NaN == NaN, bit for bit
+    assert all(np.isnan(v) for v in summaries[1]["itae"])
+
+
 @pytest.mark.parametrize("arm_name", ["puma560", "planar-2"])
 @pytest.mark.parametrize("law", ["smc", "ltsmc", "computed-torque", "super-twisting",
                                  "adaptive-smc"])

@@ -114,21 +114,39 @@ class Scenario:
         section to its defaults first; setting one of ``disturbance.rms`` /
         ``disturbance.noise_power`` drops the other.
         """
-        table = copy.deepcopy(self.resolved)
-        exclusive = {"rms": "noise_power", "noise_power": "rms"}
-        for key, value in changes.items():
-            *path, last = key.split(".")
-            node = table
-            for part in path:
-                node = node.setdefault(part, {})
-            if last == "type" and path:
-                keep = {"model"} if path == ["controller"] else set()
-                for k in [k for k in node if k not in keep]:
-                    del node[k]
-            if path == ["disturbance"] and last in exclusive:
-                node.pop(exclusive[last], None)
-            node[last] = value
-        return parse_scenario(table, self.base_dir)
+        return parse_scenario(_changed(self.resolved, changes), self.base_dir)
+
+    def controller_with(self, changes: dict[str, Any]) -> Controller:
+        """The controller of ``self.replace(changes)`` for changes of ``controller.*``
+        keys only, built without re-reading the rest of the scenario (its plant is this
+        scenario's): a tuner's candidates differ only in their law's keys."""
+        other = [k for k in changes if not k.startswith("controller.")]
+        if other:
+            raise ParameterError(other[0], "controller_with changes controller.* keys; "
+                                 "use replace", show_value=False)
+        table = _changed({"controller": self.resolved["controller"]}, changes)
+        return _controller(_table(table, "controller", ""), self.reference, self.plant,
+                           self.base_dir)[0]
+
+
+def _changed(resolved: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    """A copy of the scenario table ``resolved`` with the dotted keys of ``changes`` set
+    (the rules of :meth:`Scenario.replace`)."""
+    table = copy.deepcopy(resolved)
+    exclusive = {"rms": "noise_power", "noise_power": "rms"}
+    for key, value in changes.items():
+        *path, last = key.split(".")
+        node = table
+        for part in path:
+            node = node.setdefault(part, {})
+        if last == "type" and path:
+            keep = {"model"} if path == ["controller"] else set()
+            for k in [k for k in node if k not in keep]:
+                del node[k]
+        if path == ["disturbance"] and last in exclusive:
+            node.pop(exclusive[last], None)
+        node[last] = value
+    return table
 
 
 # ----------------------------------------------------------------------------- sections

@@ -29,7 +29,13 @@ def _score(tu: Tuning, m: StepMetrics, pop: int) -> tuple[np.ndarray, np.ndarray
     obj = np.zeros(pop)
     feas = np.ones(pop, dtype=bool)
     told = np.zeros(pop)
-    summaries = []
+    with warnings.catch_warnings():          # a diverged candidate's metrics are NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        means = {name: np.nanmean(a.reshape((pop, s) + a.shape[1:]), axis=1)
+                 for name in METRIC_FIELDS       # per candidate, over its seeds
+                 for a in (np.asarray(getattr(m, name)),)}
+    summaries = [{name: means[name][c].tolist() for name in METRIC_FIELDS}
+                 for c in range(pop)]
     for c in range(pop):
         rows = slice(c * s, (c + 1) * s)
         total = np.zeros(s)
@@ -46,20 +52,17 @@ def _score(tu: Tuning, m: StepMetrics, pop: int) -> tuple[np.ndarray, np.ndarray
         obj[c] = value
         feas[c] = (violation == 0.0) and not diverged
         told[c] = value if feas[c] else PENALTY + (1e3 if diverged else violation)
-        with warnings.catch_warnings():      # a diverged candidate's metrics are NaN
-            warnings.simplefilter("ignore", RuntimeWarning)
-            summaries.append({name: np.nanmean(getattr(m, name)[rows], axis=0).tolist()
-                              for name in METRIC_FIELDS})
     return obj, feas, told, summaries
 
 
 def _evaluate(tu: Tuning, law: str, candidates: list[np.ndarray], runs: list[int]
               ) -> StepMetrics:
     """One batch: every candidate on every run in ``runs`` (candidate-major)."""
-    scen = [tu.base.replace(tu.decode(law, u)) for u in candidates]
-    first = scen[0]
-    G = np.concatenate([np.repeat(sc.controller.gains_vector()[None, :], len(runs), axis=0)
-                        for sc in scen])
+    changes = [tu.decode(law, u) for u in candidates]
+    first = tu.base.replace(changes[0])     # the whole scenario, validated once
+    ctrls = [first.controller] + [first.controller_with(ch) for ch in changes[1:]]
+    G = np.concatenate([np.repeat(c.gains_vector()[None, :], len(runs), axis=0)
+                        for c in ctrls])
     s = first.simulation
     return simulate_metrics(
         first.controller, first.reference, first.disturbance, first.plant,
