@@ -29,11 +29,12 @@ def _score(tu: Tuning, m: StepMetrics, pop: int) -> tuple[np.ndarray, np.ndarray
     obj = np.zeros(pop)
     feas = np.ones(pop, dtype=bool)
     told = np.zeros(pop)
+    means = {}                               # per candidate, over its seeds
     with warnings.catch_warnings():          # a diverged candidate's metrics are NaN
         warnings.simplefilter("ignore", RuntimeWarning)
-        means = {name: np.nanmean(a.reshape((pop, s) + a.shape[1:]), axis=1)
-                 for name in METRIC_FIELDS       # per candidate, over its seeds
-                 for a in (np.asarray(getattr(m, name)),)}
+        for name in METRIC_FIELDS:
+            a = np.asarray(getattr(m, name))
+            means[name] = np.nanmean(a.reshape((pop, s) + a.shape[1:]), axis=1)
     summaries = [{name: means[name][c].tolist() for name in METRIC_FIELDS}
                  for c in range(pop)]
     for c in range(pop):
