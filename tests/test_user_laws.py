@@ -87,6 +87,40 @@ def test_scenario_names_the_law_module_class_and_the_cli_runs_it(tmp_path):
     assert (tmp_path / "o" / "metrics.csv").is_file()
 
 
+def test_one_law_file_in_two_folders_runs_on_one_kernel(tmp_path, monkeypatch):
+    """A law module beside a scenario is imported under a name of its own per path (two
+    files of one name never share a module), but its kernel is keyed by its text: the
+    same file copied to another folder (a study's or a test's temporary one) loads the
+    kernel compiled before instead of compiling it again; an edited copy is another
+    kernel."""
+    from ltsmc import kernels
+    from ltsmc.experiments.scenario import controller_class
+    text = (EXAMPLE / "integral_smc.py").read_text()
+    folders = {}
+    for name, body in (("a", text), ("b", text), ("edited", text + "\n# edited\n")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "integral_smc.py").write_text(body)
+        # the form a written scenario and a study's worker use: the file's absolute path
+        folders[name] = controller_class(f"{tmp_path / name / 'integral_smc.py'}:IntegralSMC")
+    a, b, edited = folders["a"], folders["b"], folders["edited"]
+    assert a is not b and a.__module__ != b.__module__           # two modules
+    key = kernels._law_source_key
+    assert key(a.law_n) == key(b.law_n) == key(IntegralSMC.law_n)
+    assert key(edited.law_n) != key(a.law_n)
+    used = []
+    real = kernels.kernel_for
+
+    def spy(law_n, shape, layouts=((), ())):
+        out = real(law_n, shape, layouts)
+        used.append(out[1])
+        return out
+    monkeypatch.setattr(kernels, "kernel_for", spy)
+    ref = simulate(IntegralSMC(), duration=0.05, metrics=False)
+    for cls in (a, b):
+        np.testing.assert_array_equal(simulate(cls(), duration=0.05, metrics=False).q, ref.q)
+    assert len(used) == 3 and len(set(used)) == 1 and used[0] is not None
+
+
 def test_bad_law_names_give_one_line(tmp_path):
     p = tmp_path / "s.toml"
     for kind, msg in (("nosuchmodule:X", "cannot import module 'nosuchmodule'"),

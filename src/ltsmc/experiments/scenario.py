@@ -190,6 +190,7 @@ def _import_file(path: Path, kind: str):
         return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
+    mod.__ltsmc_kernel_name__ = path.stem        # its kernels' key (ltsmc.kernels)
     sys.modules[name] = mod
     try:
         spec.loader.exec_module(mod)
