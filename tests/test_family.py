@@ -372,17 +372,35 @@ def test_every_law_converges_with_its_defaults_on_every_shipped_arm(name, arm_na
     assert settled, np.abs(tr.e[0, -1]) / size
 
 
-@pytest.mark.parametrize("name", sorted(set(registry.shipped()) - {
-    "smc", "ltsmc", "computed-torque", "super-twisting", "adaptive-smc"}))
-def test_each_new_law_is_the_same_in_the_compiled_engine_and_numpy_on_an_arm(name):
-    """The compiled n-joint kernel and the numpy loop run the law's one function."""
+# On the paper's PUMA each law's kernel is the one its golden trajectory and its property
+# tests above compile (the same law, provider, shape and flags); on ``planar-2`` (the
+# rigid-body provider) each is a kernel of its own, 20-66 s of compile apiece on the 2-core
+# machine, 13 of them: -m slow.  The laws meet the rigid-body provider in the default suite
+# through SMC and the four laws of test_arm_simulation, Slotine-Li, and a user's law.
+FAMILY = sorted(set(registry.shipped()) - {
+    "smc", "ltsmc", "computed-torque", "super-twisting", "adaptive-smc"})
+
+
+@pytest.mark.parametrize("arm_name", [None, pytest.param("planar-2", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("name", FAMILY)
+def test_each_new_law_is_the_same_in_the_compiled_engine_and_numpy_on_an_arm(name, arm_name):
+    """The compiled n-joint kernel and the numpy loop run the law's one function: the same
+    trajectories, torques and diagnostics, bit for bit, on the AKB PUMA and on an RNEA
+    arm."""
     from ltsmc import arms
-    arm = arms.load("planar-2")
     cls = registry.shipped()[name]
+    if arm_name is None:
+        law = cls
+        ref = Step(final=(1.0, 0.5, 0.5), time=0.1)
+    else:
+        arm = arms.load(arm_name)
+        law = lambda: cls(model=arm)                          # noqa: E731
+        ref = Step(final=(1.0, 0.5), time=0.1, joints=2)
     kw = dict(duration=0.3, batch=2, disturbance=BandLimitedWhiteNoise(rms=0.5), seed=3,
-              reference=Step(final=(1.0, 0.5), time=0.1, joints=2), metrics=False)
-    a = simulate(cls(model=arm), engine_name="reference", **kw)
-    b = simulate(cls(model=arm), **kw)
+              reference=ref, metrics=False)
+    a = simulate(law(), engine_name="reference", **kw)
+    b = simulate(law(), **kw)
+    assert b.info["engine"] == "fast"
     np.testing.assert_array_equal(a.q, b.q)
     np.testing.assert_array_equal(a.tau, b.tau)
     for k in a.diagnostics:
