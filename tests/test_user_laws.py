@@ -87,38 +87,37 @@ def test_scenario_names_the_law_module_class_and_the_cli_runs_it(tmp_path):
     assert (tmp_path / "o" / "metrics.csv").is_file()
 
 
-def test_one_law_file_in_two_folders_runs_on_one_kernel(tmp_path, monkeypatch):
-    """A law module beside a scenario is imported under a name of its own per path (two
-    files of one name never share a module), but its kernel is keyed by its text: the
-    same file copied to another folder (a study's or a test's temporary one) loads the
-    kernel compiled before instead of compiling it again; an edited copy is another
-    kernel."""
-    from ltsmc import kernels
+def test_one_law_file_in_a_new_folder_loads_its_compiled_kernel(tmp_path):
+    """A law module beside a scenario is named by its file's text: the same file copied to
+    another folder (a study's worker imports it by its path, a test from its temporary
+    folder) is the same module, and a new process loads its kernel from the disk cache
+    (numba's cache hit, no miss: a path-named module compiled the kernel again for every
+    new folder); an edited copy is a module of its own."""
     from ltsmc.experiments.scenario import controller_class
     text = (EXAMPLE / "integral_smc.py").read_text()
-    folders = {}
     for name, body in (("a", text), ("b", text), ("edited", text + "\n# edited\n")):
         (tmp_path / name).mkdir()
         (tmp_path / name / "integral_smc.py").write_text(body)
-        # the form a written scenario and a study's worker use: the file's absolute path
-        folders[name] = controller_class(f"{tmp_path / name / 'integral_smc.py'}:IntegralSMC")
-    a, b, edited = folders["a"], folders["b"], folders["edited"]
-    assert a is not b and a.__module__ != b.__module__           # two modules
-    key = kernels._law_source_key
-    assert key(a.law_n) == key(b.law_n) == key(IntegralSMC.law_n)
-    assert key(edited.law_n) != key(a.law_n)
-    used = []
-    real = kernels.kernel_for
-
-    def spy(law_n, shape, layouts=((), ())):
-        out = real(law_n, shape, layouts)
-        used.append(out[1])
-        return out
-    monkeypatch.setattr(kernels, "kernel_for", spy)
-    ref = simulate(IntegralSMC(), duration=0.05, metrics=False)
-    for cls in (a, b):
-        np.testing.assert_array_equal(simulate(cls(), duration=0.05, metrics=False).q, ref.q)
-    assert len(used) == 3 and len(set(used)) == 1 and used[0] is not None
+    a, b, edited = (controller_class(f"{tmp_path / d / 'integral_smc.py'}:IntegralSMC")
+                    for d in ("a", "b", "edited"))
+    assert a is b and edited is not a and edited.__module__ != a.__module__
+    code = ("import sys\n"
+            "from ltsmc import kernels, simulate\n"
+            "from ltsmc.experiments.scenario import controller_class\n"
+            "cls = controller_class(sys.argv[1] + ':IntegralSMC')\n"
+            "tr = simulate(cls(), duration=0.05, metrics=False)\n"
+            "(kernel, folder), = kernels._kernels.values()\n"
+            "print(folder, sum(kernel.stats.cache_hits.values()),\n"
+            "      sum(kernel.stats.cache_misses.values()), repr(float(tr.q[0, -1, 0])))\n")
+    out = []
+    for d in ("a", "b"):
+        res = subprocess.run([sys.executable, "-c", code, str(tmp_path / d / "integral_smc.py")],
+                             capture_output=True, text=True, cwd=tmp_path)
+        assert res.returncode == 0, res.stderr
+        out.append(res.stdout.split())
+    assert out[0][0] == out[1][0] != "None"                     # one cache folder
+    assert out[1][1:3] == ["1", "0"], out                       # loaded, not compiled
+    assert out[0][3] == out[1][3]
 
 
 def test_bad_law_names_give_one_line(tmp_path):

@@ -64,25 +64,14 @@ _digest()                   # at import: see its docstring
 
 
 def _law_source_key(law_n) -> bytes | None:
-    """The law function's source file contents and name (None: no source file).
-
-    A law module imported from its file beside a scenario (``experiments.scenario``) has a
-    name of its own per path (``stem_<hash of the path>``, so that two files of one name
-    never share a module); it names itself here by its ``__ltsmc_kernel_name__``, the
-    file's stem, so the same file in another folder (a study's or a test's temporary
-    folder) loads the kernel its text already compiled, instead of compiling it again
-    (measured: 60-80 s on the 2-core machine, every time a folder was new).  As in
-    numba's own cache, only the law's own file is in the key, not a helper it imports
-    from another file of yours."""
+    """The law function's source file contents and name (None: no source file)."""
     import inspect
-    import sys
     fn = getattr(law_n, "py_func", law_n)
     try:
         data = Path(inspect.getsourcefile(fn) or "").read_bytes()
     except (OSError, TypeError):
         return None
-    module = getattr(sys.modules.get(fn.__module__), "__ltsmc_kernel_name__", fn.__module__)
-    return data + f"{module}.{fn.__qualname__}".encode()
+    return data + f"{fn.__module__}.{fn.__qualname__}".encode()
 
 
 def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:

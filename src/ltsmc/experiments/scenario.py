@@ -185,12 +185,17 @@ def _import_file(path: Path, kind: str):
     import sys
     if not path.is_file():
         raise ParameterError("controller.type", f"no law module file {str(path)!r}", kind)
-    name = f"{path.stem}_{hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:8]}"
+    # named by the file's text, not its path: two files of one name but other texts never
+    # share a module, an edited file is a new module, and the same file copied to another
+    # folder (a study's workers import it by its path, a test from its temporary folder)
+    # is the same module name, so its kernel, whose cache entries numba keys by the law's
+    # module and name (ltsmc.kernels), loads from the disk cache instead of compiling
+    # again (a path-named module compiled a new kernel for every new folder: 60-80 s)
+    name = f"{path.stem}_{hashlib.sha1(path.read_bytes()).hexdigest()[:8]}"
     if name in sys.modules:
         return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
-    mod.__ltsmc_kernel_name__ = path.stem        # its kernels' key (ltsmc.kernels)
     sys.modules[name] = mod
     try:
         spec.loader.exec_module(mod)
