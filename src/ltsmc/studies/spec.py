@@ -5,7 +5,7 @@ name = "paper-robustness"
 base = "paper-smc-noise"          # shipped scenario name, or a .toml path relative to this file
 seeds = 200                       # runs per cell: run indices 0 .. seeds-1
 seed = 0                          # root seed (replaces the base's simulation.seed)
-chunk = 25                        # runs per task: the unit of parallelism, storage and retry
+chunk = 64                        # runs per task: the unit of parallelism, storage and retry
 
 [set]                             # dotted scenario keys applied to the base first
 "simulation.duration" = 10.0
@@ -145,7 +145,9 @@ def parse_study(data: dict[str, Any], base_dir: Path | None = None) -> Study:
                              "or tune it", base)
     seeds = positive_int("seeds", data.get("seeds", 10))
     seed = positive_int("seed", data.get("seed", base_sc.simulation.seed), minimum=0)
-    chunk = positive_int("chunk", data.get("chunk", 25))
+    # a task runs its chunk in the engine's blocks of 64 lanes, and a block costs the same
+    # however few of its lanes hold runs: a chunk of 25 paid for 64 (docs/engine.md)
+    chunk = positive_int("chunk", data.get("chunk", 64))
     sets = data.get("set", {})
     if not isinstance(sets, dict):
         raise ParameterError("set", "must be a table of dotted scenario keys", sets)
