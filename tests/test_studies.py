@@ -67,6 +67,16 @@ def test_one_and_two_workers_and_dask_give_identical_results(tmp_path):
     assert by_cell[0][0][5:] != by_cell[1][0][5:]
 
 
+def test_the_default_chunk_is_the_engines_block():
+    """A block of the engine costs the same however few of its lanes hold runs, so a study
+    without a chunk runs its tasks a block each, the last one holding the rest."""
+    from ltsmc.engine import LANES
+    from ltsmc.studies.spec import parse_study
+    study = parse_study({"name": "d", "base": "paper-smc-noise", "seeds": 130})
+    assert study.chunk == LANES
+    assert [len(r) for c, r in study.tasks() if c == 0] == [LANES, LANES, 130 - 2 * LANES]
+
+
 def test_killed_study_resumes_without_losing_or_duplicating_runs(tmp_path):
     study = _write(tmp_path, seeds=120, chunk=2, duration=1.0)
     killed = tmp_path / "killed"

@@ -145,9 +145,10 @@ def parse_study(data: dict[str, Any], base_dir: Path | None = None) -> Study:
                              "or tune it", base)
     seeds = positive_int("seeds", data.get("seeds", 10))
     seed = positive_int("seed", data.get("seed", base_sc.simulation.seed), minimum=0)
-    # a task runs its chunk in the engine's blocks of 64 lanes, and a block costs the same
-    # however few of its lanes hold runs: a chunk of 25 paid for 64 (docs/engine.md)
-    chunk = positive_int("chunk", data.get("chunk", 64))
+    # a task runs its chunk in the engine's blocks of LANES (64) runs, and a block costs the
+    # same however few of its lanes hold runs: a chunk of 25 paid for 64 (docs/engine.md)
+    from ..engine import LANES
+    chunk = positive_int("chunk", data.get("chunk", LANES))
     sets = data.get("set", {})
     if not isinstance(sets, dict):
         raise ParameterError("set", "must be a table of dotted scenario keys", sets)
