@@ -1,5 +1,7 @@
 """The sampled-data simulator: integrator order, energy, determinism, batching, noise."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -287,6 +289,57 @@ def test_old_kernel_caches_are_pruned_and_used_ones_kept(tmp_path, monkeypatch):
         pass
     assert not (tmp_path / "arms-1111111111111111").exists()
     assert (tmp_path / "arms-2222222222222222").is_dir()
+
+
+def test_threads_building_kernels_side_by_side_each_cache_in_their_own_folder(
+        tmp_path, monkeypatch):
+    """numba's cache folder is process-wide and a kernel binds to the one set when it is
+    built: a tuning's laws, built on two threads, once put each other's kernels in the
+    wrong folders (and a warm tuning compiled again at random).  A folder is now held for
+    as long as it is set: a second thread waits, and every kernel lands in its own."""
+    import threading
+
+    import numba
+
+    from ltsmc import kernels
+    from ltsmc._kernelcache import kernel_cache
+    from ltsmc.controllers import LTSMC as L, SMC as S
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    before = numba.config.CACHE_DIR
+    entered = threading.Event()
+
+    def other():
+        with kernel_cache("arm-loop-bbbbbbbbbbbbbbbb"):
+            entered.set()
+
+    with kernel_cache("arm-loop-aaaaaaaaaaaaaaaa"):
+        t = threading.Thread(target=other)
+        t.start()
+        # without the lock the other thread sets its folder at once (here it must wait)
+        waited = not entered.wait(0.5)
+        inside = numba.config.CACHE_DIR
+    t.join()
+    assert waited and entered.is_set()
+    assert inside == str(tmp_path / "arm-loop-aaaaaaaaaaaaaaaa")
+    assert numba.config.CACHE_DIR == before
+
+    # two laws' kernels built at the same moment on two threads (shapes no run uses)
+    start = threading.Barrier(2)
+    built = {}
+
+    def build(law):
+        start.wait()
+        built[law] = kernels.kernel_for(law.law_n, (3, 0, 0, 9, 9, 5, 1, 1, 0.0, 0.0,
+                                                    False, 8))
+    threads = [threading.Thread(target=build, args=(law,)) for law in (S, L)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for law, (kernel, folder) in built.items():
+        assert Path(kernel._cache._cache_path).parent == tmp_path / folder, law
+    assert built[S][1] != built[L][1]
+    assert numba.config.CACHE_DIR == before
 
 
 def test_the_puma_starts_at_rest_at_zero_and_an_arm_where_its_reference_starts():

@@ -22,20 +22,32 @@ __all__ = ["cache_base", "kernel_cache", "compile_lock", "source_digest",
 #: compile their laws' kernels side by side (numba's lock covers only its compile step)
 LLVM_OPTIONS_LOCK = threading.RLock()
 
+# numba's cache folder (``numba.config.CACHE_DIR``) is process-wide as well, and a dispatcher
+# binds to the folder set when it is created: two threads building kernels side by side (a
+# tuning's laws) put each other's kernels in the wrong folders, and a warm tuning compiled
+# again at random (found 2026-12-20: LTSMC's kernel stored in SMC's folder; a 20-generation
+# tuning of the two took 72-94 s warm instead of 8.5 s).  Held for as long as a folder is set.
+_CACHE_DIR_LOCK = threading.RLock()
+
 
 def source_digest(*extra: bytes) -> str:
     """16 hex digits of a hash of numba's version, ``extra`` (compile options) and the
     source of every ltsmc module that holds compiled code (its text names
     ``register_jitable`` or ``njit``): a kernel inlines helpers from many modules, and
     numba's own cache checks only the kernel's file.  Found by scanning, so a new module
-    of kernel code cannot be left out of the key by a list that forgot it."""
+    of kernel code cannot be left out of the key by a list that forgot it.  This module
+    names the two words only to scan for them and holds no compiled code, so it is left
+    out (an edit of its folder handling recompiled every kernel)."""
     import hashlib
     from pathlib import Path
     root = Path(__file__).resolve().parent
     h = hashlib.sha1(numba.__version__.encode())
     for e in extra:
         h.update(e)
+    here = Path(__file__).resolve()
     for f in sorted(root.rglob("*.py")):
+        if f.resolve() == here:
+            continue
         text = f.read_bytes()
         if b"register_jitable" in text or b"njit" in text:
             h.update(f.relative_to(root).as_posix().encode())
@@ -53,8 +65,9 @@ def cache_base() -> str:
 @contextmanager
 def kernel_cache(folder: str):
     """Compile under numba's disk cache in ``folder`` (a name in :func:`cache_base`, or a
-    path), touched so that :func:`prune_kernel_caches` sees it in use; creating a folder
-    (a new code version) prunes the unused ones beside it.  Numba's disk cache
+    path), one folder at a time in a process (threads wait for each other), touched so
+    that :func:`prune_kernel_caches` sees it in use; creating a folder (a new code
+    version) prunes the unused ones beside it.  Numba's disk cache
     checks only a kernel's own file, not the helpers it inlines; each kernel's folder is
     keyed by a hash of all of them, so an edited formula never runs from a stale kernel."""
     path = folder if os.path.isabs(folder) else os.path.join(cache_base(), folder)
@@ -66,12 +79,13 @@ def kernel_cache(folder: str):
         new = False
     if new:                    # new code compiles here: old versions' folders may go
         prune_kernel_caches(os.path.dirname(path))
-    old = numba.config.CACHE_DIR
-    numba.config.CACHE_DIR = path
-    try:
-        yield
-    finally:
-        numba.config.CACHE_DIR = old
+    with _CACHE_DIR_LOCK:      # one folder at a time in this process (see the lock)
+        old = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = path
+        try:
+            yield
+        finally:
+            numba.config.CACHE_DIR = old
 
 
 @contextmanager
