@@ -201,3 +201,30 @@ def test_the_realistic_tuning_section_holds_its_own_numbers(quick):
         runs=list(range(FIRST_RUN, FIRST_RUN + 4)))
     obj = (m.itae.sum(axis=1) + 1e-4 * m.tv_per_s.sum(axis=1)).mean()
     assert float(row.group(1)) == pytest.approx(float(f"{obj:.4g}"), rel=1e-12)
+
+
+def test_side_by_side_runs_give_the_bits_of_one_by_one_in_order_and_raise_the_first_error():
+    """The reproduction runs its independent simulations on one thread per core
+    (``experiments.side_by_side``): the results come back in the items' order, each the
+    same to the bit as run alone, and an error in one is raised, not lost."""
+    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+    from ltsmc.experiments.side_by_side import side_by_side
+    names = ["paper-smc", "paper-ltsmc-noise", "smc-sign", "ltsmc-sat-noise"]
+    scs = [load_scenario(shipped_scenario_path(n)).replace({"simulation.duration": 0.2})
+           for n in names]
+    alone = [sc.run() for sc in scs]
+    both = list(side_by_side(lambda sc: sc.run(), scs, threads=2))
+    assert [t.info["scenario_name"] for t in both] == names
+    for a, b in zip(alone, both):
+        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(a.tau, b.tau)
+
+    def fails_on_the_second(i):
+        if i == 1:
+            raise ValueError("run 1 diverged")
+        return i
+
+    got = side_by_side(fails_on_the_second, range(4), threads=2)
+    assert next(got) == 0
+    with pytest.raises(ValueError, match="run 1 diverged"):
+        next(got)

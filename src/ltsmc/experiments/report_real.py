@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 from importlib import resources
 from pathlib import Path
 
@@ -24,6 +24,7 @@ from ..metrics import StepMetrics
 from ..tuning.scoring import PENALTY
 from .document import Document, fmt
 from .scenario import load_scenario
+from .side_by_side import side_by_side
 
 if TYPE_CHECKING:
     from ..tuning import Tuning
@@ -77,24 +78,43 @@ def run_real(quick: bool, duration: float = 3.0) -> RealRuns | None:
     runs = list(range(FIRST_RUN, FIRST_RUN + n))
     short = {"simulation.duration": duration} if quick else {}
     info, tunings, metrics, disguise, robust = {}, {}, {}, {}, {}
+    # every evaluation is independent: listed first, then run side by side (one thread
+    # per core; each is one block of lanes), then filed in the same order as one by one
+    jobs: list[tuple[tuple, Any]] = []
     for t in REAL_TUNINGS:
         tu = tunings[t] = load_tuning(t)
         info[t] = json.loads((tuned_dir(t) / "tuning.json").read_text())
         metric = tu.sweep[0]
         for w in tu.sweep[1]:
-            here = {}
+            metrics[(t, w)] = {}
             for law in tu.laws:
                 sc = load_scenario(tuned_dir(t) / f"{metric}-{w:g}" / f"{law}.toml").replace(
                     {"simulation.record": "metrics", **short})
-                here[law] = sc.run_metrics(runs=runs, raise_on_failure=False)
+                jobs.append((("metrics", t, w, law), sc))
                 if type(sc.controller).disguise_diagnostics:
-                    disguise[(t, w)] = disguise_of(sc, runs)
+                    jobs.append((("disguise", t, w), sc))
                 if t == "paper-fair-real" and w == ROBUST_WEIGHT:
-                    robust[(law, "")] = here[law]
+                    jobs.append((("robust", law, ""), None))     # the unperturbed run
                     for label, changes in PERTURBATIONS:
-                        robust[(law, label)] = sc.replace(changes).run_metrics(
-                            runs=runs, raise_on_failure=False)
-            metrics[(t, w)] = here
+                        jobs.append((("robust", law, label), sc.replace(changes)))
+
+    def one(job):
+        key, sc = job
+        if sc is None:
+            return None
+        if key[0] == "disguise":
+            return disguise_of(sc, runs)
+        return sc.run_metrics(runs=runs, raise_on_failure=False)
+
+    for (key, _), got in zip(jobs, side_by_side(one, jobs)):
+        if key[0] == "metrics":
+            metrics[key[1:3]][key[3]] = got
+        elif key[0] == "disguise":
+            disguise[key[1:]] = got
+        elif key[2] == "":
+            robust[key[1:]] = metrics[("paper-fair-real", ROBUST_WEIGHT)][key[1]]
+        else:
+            robust[key[1:]] = got
     return RealRuns(info, tunings, tu.laws, metrics, disguise, robust, n)
 
 

@@ -19,6 +19,7 @@ from .report import build_report
 from .report_real import run_real
 from .report_tuned import run_tuned
 from .scenario import Scenario, load_scenario, shipped_scenario_path
+from .side_by_side import side_by_side
 
 __all__ = ["reproduce", "RUNS", "Run"]
 
@@ -38,17 +39,22 @@ def run_all(quick: bool, progress: bool, out: Path
     names = list(dict.fromkeys(r.scenario for r in RUNS))
     scenarios, trajs, metrics = {}, {}, {}
     t0 = time.perf_counter()
-    for i, name in enumerate(names, 1):
+
+    def one(name: str) -> tuple[Scenario, Trajectory, StepMetrics, float]:
         sc = load_scenario(shipped_scenario_path(name))
         if quick:
             sc = sc.replace({"simulation.duration": QUICK_DURATION})
         t1 = time.perf_counter()
         tr = sc.run()
-        scenarios[name], trajs[name], metrics[name] = sc, tr, compute_metrics(tr)
         run_dir = out / "runs" / name
         tr.save(run_dir / "trajectory.npz")
         atomic_write_text(run_dir / "scenario.resolved.toml", sc.to_toml())
-        _say(progress, f"[{i:2d}/{len(names)}] {name:24s} {time.perf_counter() - t1:6.2f} s")
+        return sc, tr, compute_metrics(tr), time.perf_counter() - t1
+
+    # one thread per core: each scenario is one small batch, one block of lanes
+    for i, (name, (sc, tr, m, wall)) in enumerate(zip(names, side_by_side(one, names)), 1):
+        scenarios[name], trajs[name], metrics[name] = sc, tr, m
+        _say(progress, f"[{i:2d}/{len(names)}] {name:24s} {wall:6.2f} s")
     _say(progress, f"simulated {len(names)} scenarios in {time.perf_counter() - t0:.1f} s")
     return scenarios, trajs, metrics
 
@@ -67,15 +73,16 @@ def run_robustness(quick: bool) -> dict[tuple[str, str], StepMetrics]:
     ``ROBUST_CONDITIONS`` (plant different from the nominal model, a payload, measurement
     noise).  Run i of every cell draws the same disturbance, plant and sensor noise, so
     SMC and LTSMC are compared on paired runs."""
-    out = {}
+    cells = {}
     for law, name in (("SMC", "paper-smc-noise"), ("LTSMC", "paper-ltsmc-noise")):
         base = load_scenario(shipped_scenario_path(name))
         for cond, changes in ROBUST_CONDITIONS:
-            sc = base.replace({**changes, "simulation.batch": 8 if quick else ROBUST_SEEDS,
-                               "simulation.record": "metrics",
-                               **({"simulation.duration": QUICK_DURATION} if quick else {})})
-            out[(cond, law)] = sc.run_metrics(raise_on_failure=False)
-    return out
+            cells[(cond, law)] = base.replace(
+                {**changes, "simulation.batch": 8 if quick else ROBUST_SEEDS,
+                 "simulation.record": "metrics",
+                 **({"simulation.duration": QUICK_DURATION} if quick else {})})
+    return dict(zip(cells, side_by_side(lambda sc: sc.run_metrics(raise_on_failure=False),
+                                        cells.values())))
 
 
 def run_continuous(quick: bool) -> dict[str, dict]:
