@@ -80,3 +80,25 @@ def test_the_kernel_key_covers_every_module_of_kernel_code():
               "models/_puma560_formulas.py", "controllers/smc.py", "controllers/ltsmc.py",
               "controllers/interface.py", "controllers/_sliding.py"):
         assert f in covered, f
+
+
+def test_the_command_line_shows_a_warning_as_one_line_naming_the_scenario(tmp_path):
+    """A warning of the simulator reaches the command line's user as one line,
+    ``warning: <scenario>: ...``, not as Python's file, line number and source line
+    (seen in ``ltsmc reproduce`` for the shipped tuned laws)."""
+    import subprocess
+    import sys
+
+    from ltsmc.experiments.scenario import shipped_scenario_path
+    text = shipped_scenario_path("planar-2-smc").read_text()
+    text = text.replace('name = "planar-2-smc"', 'name = "thin-layer"').replace(
+        "duration = 5.0", "duration = 0.01").replace("phi = 0.1", "phi = 0.01\nK = 100.0")
+    (tmp_path / "s.toml").write_text(text)
+    done = subprocess.run([sys.executable, "-m", "ltsmc.cli", "run", str(tmp_path / "s.toml"),
+                           "--out", str(tmp_path / "out"), "--no-figure", "--engine",
+                           "reference"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    lines = [ln for ln in done.stderr.splitlines() if "boundary layer" in ln]
+    assert len(lines) == 1 and lines[0].startswith("warning: thin-layer: joint 2: K dt"), \
+        done.stderr
+    assert "UserWarning" not in done.stderr and ".py:" not in done.stderr, done.stderr

@@ -214,6 +214,7 @@ def simulate_metrics(
     friction: "JointFriction | None" = None,
     gains: np.ndarray | None = None,
     sensor: "Sensor | None" = None,
+    name: str | None = None,
 ) -> "StepMetrics":
     """Like :func:`simulate`, but keep only the metrics (no trajectory is materialised).
 
@@ -222,15 +223,16 @@ def simulate_metrics(
     taken.  With ``raise_on_failure=False`` a diverged run does not raise: its metrics are
     NaN and ``StepMetrics.failed`` says which runs failed, when and on which joint.
     ``gains`` ``(B, n_gains)``: one gains vector per run (the controller's layout and
-    options; e.g. a generation of tuning candidates x seeds as one batch).
+    options; e.g. a generation of tuning candidates x seeds as one batch).  ``name``
+    names the runs in warnings (a scenario's name).
     """
     from .simulate_arm import simulate_arm
     _, (m, fail) = simulate_arm(
         controller, reference, disturbance, _plant_kind(controller, plant),
         duration=duration, control_dt=control_dt, substeps=substeps, batch=batch, seed=seed,
         runs=runs, uncertainty=uncertainty, record_every=1, engine_name=engine_name,
-        q_max=q_max, qd_max=qd_max, info=None, threads=threads, measurement=measurement,
-        want_metrics=True, trajectory_wanted=False, gains=gains, actuator=actuator,
+        q_max=q_max, qd_max=qd_max, info=None if name is None else {"scenario_name": name},
+        threads=threads, measurement=measurement, want_metrics=True, trajectory_wanted=False, gains=gains, actuator=actuator,
         friction=friction, sensor=sensor)
     if raise_on_failure:
         runs_arr = np.asarray(list(runs) if runs is not None else range(batch))

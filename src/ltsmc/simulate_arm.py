@@ -39,10 +39,12 @@ def arm_of(controller, plant) -> Arm | None:
     return None
 
 
-def _warn_if_the_layer_is_crossed_in_one_sample(controller, q0: np.ndarray, dt: float) -> None:
+def _warn_if_the_layer_is_crossed_in_one_sample(controller, q0: np.ndarray, dt: float,
+                                                name: str | None = None) -> None:
     """A torque-unit switching gain on a light joint moves S across the whole boundary
     layer in one sample (K dt / (M_ii phi) > 2): the torque chatters between +-K although
-    a layer is set.  Warn, naming the joint and the two ways out."""
+    a layer is set.  Warn, naming the scenario (``name``, when known), the joint and the
+    two ways out."""
     import warnings
     g = controller.describe()
     if g.get("gain_units") != "torque" or g.get("switching") not in ("sat", "tanh") \
@@ -53,7 +55,7 @@ def _warn_if_the_layer_is_crossed_in_one_sample(controller, q0: np.ndarray, dt: 
     bad = np.flatnonzero(ratio > 2.0)
     if bad.size:
         j = int(bad[np.argmax(ratio[bad])])
-        warnings.warn(f"joint {j + 1}: K dt / (M_ii phi) = {ratio[j]:.3g} > 2 at the start pose "
+        warnings.warn(f"{name + ': ' if name else ''}joint {j + 1}: K dt / (M_ii phi) = {ratio[j]:.3g} > 2 at the start pose "
                       f"({bad.size} joint(s)): S crosses the boundary layer in one sample "
                       "and the torque will chatter; give gain_units = \"acceleration\" or a "
                       "wider phi", stacklevel=4)
@@ -155,7 +157,8 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
     qd0 = np.zeros((n_runs, n))
     if gains is None:   # per-run gains (a tuning's candidates) are not the controller's:
         # its warning would speak of one candidate, once per generation
-        _warn_if_the_layer_is_crossed_in_one_sample(controller, start, float(control_dt))
+        _warn_if_the_layer_is_crossed_in_one_sample(controller, start, float(control_dt),
+                                                    (info or {}).get("scenario_name"))
     if getattr(type(controller), "law_n", None) is None:
         raise ParameterError("controller", f"{type(controller).__qualname__} has no n-joint "
                              "law (law_n); it runs on the PUMA 560 model only",

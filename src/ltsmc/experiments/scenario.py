@@ -102,7 +102,7 @@ class Scenario:
             batch=s.batch, seed=s.seed, runs=runs, uncertainty=self.uncertainty,
             engine_name=engine_name,  # type: ignore[arg-type]
             threads=threads, measurement=self.measurement, raise_on_failure=raise_on_failure,
-            actuator=self.actuator, friction=self.friction, sensor=self.sensor)
+            actuator=self.actuator, friction=self.friction, sensor=self.sensor, name=self.name)
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.resolved)
