@@ -151,8 +151,24 @@ def make_figures(trajs: dict[str, Trajectory], fig_dir: Path,
 
 def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     """Run everything and write the outputs under ``out``; return the report path."""
+    import threading
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    got: dict = {}
+
+    def continuous_beside() -> None:
+        t_c = time.perf_counter()
+        try:
+            got["runs"] = run_continuous(quick)
+        except BaseException as err:          # raised in the main thread below
+            got["error"] = err
+        got["wall"] = time.perf_counter() - t_c
+
+    # the continuous-time runs are Python and numpy (they hold the GIL, one core's work);
+    # the compiled runs release it: run beside them, they use what the kernels leave.  A
+    # daemon thread, so that Ctrl-C ends the command at once instead of after them
+    beside = threading.Thread(target=continuous_beside, name="ltsmc-continuous", daemon=True)
+    beside.start()
     scenarios, trajs, metrics = run_all(quick, progress, out)
     sc_long, tr_long = run_long(quick)
     t_rob = time.perf_counter()
@@ -165,9 +181,11 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     if real is not None:
         _say(progress, f"tuned laws under realistic drives and sensing: evaluated in "
                        f"{time.perf_counter() - t_r:.1f} s")
-    t_c = time.perf_counter()
-    continuous = run_continuous(quick)
-    _say(progress, f"continuous-time (RK45) runs in {time.perf_counter() - t_c:.1f} s")
+    beside.join()
+    if "error" in got:
+        raise got["error"]
+    continuous, wall_c = got["runs"], got["wall"]
+    _say(progress, f"continuous-time (RK45) runs in {wall_c:.1f} s (beside the others)")
     rows = _records(scenarios, metrics)
     atomic_write_text(out / "metrics.csv", csv_text(rows, CSV_FIELDS, units=True))
     atomic_write_text(out / "metrics.json", dumps_json({"fields": list(CSV_FIELDS),
