@@ -232,8 +232,8 @@ def simulate_metrics(
         duration=duration, control_dt=control_dt, substeps=substeps, batch=batch, seed=seed,
         runs=runs, uncertainty=uncertainty, record_every=1, engine_name=engine_name,
         q_max=q_max, qd_max=qd_max, info=None if name is None else {"scenario_name": name},
-        threads=threads, measurement=measurement, want_metrics=True, trajectory_wanted=False, gains=gains, actuator=actuator,
-        friction=friction, sensor=sensor)
+        threads=threads, measurement=measurement, want_metrics=True, trajectory_wanted=False,
+        gains=gains, actuator=actuator, friction=friction, sensor=sensor)
     if raise_on_failure:
         runs_arr = np.asarray(list(runs) if runs is not None else range(batch))
         _raise_failures(fail, runs_arr, control_dt, q_max, qd_max)

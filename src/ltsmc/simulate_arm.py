@@ -55,8 +55,9 @@ def _warn_if_the_layer_is_crossed_in_one_sample(controller, q0: np.ndarray, dt: 
     bad = np.flatnonzero(ratio > 2.0)
     if bad.size:
         j = int(bad[np.argmax(ratio[bad])])
-        warnings.warn(f"{name + ': ' if name else ''}joint {j + 1}: K dt / (M_ii phi) = {ratio[j]:.3g} > 2 at the start pose "
-                      f"({bad.size} joint(s)): S crosses the boundary layer in one sample "
+        who = f"{name}: " if name else ""
+        warnings.warn(f"{who}joint {j + 1}: K dt / (M_ii phi) = {ratio[j]:.3g} > 2 at the start "
+                      f"pose ({bad.size} joint(s)): S crosses the boundary layer in one sample "
                       "and the torque will chatter; give gain_units = \"acceleration\" or a "
                       "wider phi", stacklevel=4)
 
