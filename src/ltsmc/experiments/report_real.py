@@ -94,25 +94,23 @@ def run_real(quick: bool, duration: float = 3.0) -> RealRuns | None:
                 if type(sc.controller).disguise_diagnostics:
                     jobs.append((("disguise", t, w), sc))
                 if t == "paper-fair-real" and w == ROBUST_WEIGHT:
-                    jobs.append((("robust", law, ""), None))     # the unperturbed run
                     for label, changes in PERTURBATIONS:
                         jobs.append((("robust", law, label), sc.replace(changes)))
 
     def one(job):
         key, sc = job
-        if sc is None:
-            return None
         if key[0] == "disguise":
             return disguise_of(sc, runs)
         return sc.run_metrics(runs=runs, raise_on_failure=False)
 
     for (key, _), got in zip(jobs, side_by_side(one, jobs)):
         if key[0] == "metrics":
-            metrics[key[1:3]][key[3]] = got
+            t, w, law = key[1:]
+            metrics[(t, w)][law] = got
+            if t == "paper-fair-real" and w == ROBUST_WEIGHT:
+                robust[(law, "")] = got                 # the unperturbed run, listed first
         elif key[0] == "disguise":
             disguise[key[1:]] = got
-        elif key[2] == "":
-            robust[key[1:]] = metrics[("paper-fair-real", ROBUST_WEIGHT)][key[1]]
         else:
             robust[key[1:]] = got
     return RealRuns(info, tunings, tu.laws, metrics, disguise, robust, n)
