@@ -21,9 +21,10 @@ numpy's ``tanh`` differ (friction, tanh switching).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from . import engine
+from . import engine, units
 from . import metrics_loop as ML
 from .arms import _rbd as R
 from .providers import _rk4, _rk4_explicit, _rk4_rigid
@@ -259,3 +260,163 @@ def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: i
 
 
 
+
+
+def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
+                    width: int = LANES):
+    """The split engine's core (:mod:`ltsmc.units`): the block loop of
+    :func:`_make_block_loop` without the law, which it calls at every sample through the
+    address ``law`` (a law unit, :func:`ltsmc.units_build.law_unit`) with the ops unit's
+    address ``ops``; one core per plant provider, arm shape, plant friction and width,
+    whatever the law.
+
+    The block buffer holds the core's rows (:func:`ltsmc.units.core_layout`, compile-time
+    offsets) and after them the law's gains, state, new state and diagnostics, whose
+    widths are the run-time sizes of ``G``, ``st0`` and ``DG``."""
+    from .arms._rbd import NW
+    lay = units.core_layout(n, n_pa, n_ph)
+    mo = units.ops_rows(n, n_ph)
+    o_x, o_mo, o_k, o_pw, o_pa, rows = 0, lay.o_mo, lay.o_k, lay.o_pw, lay.o_pa, lay.rows
+    o_pn = o_mo + mo[0]
+    LW = int(width)
+    rk4 = _rk4_explicit if mdh == EXPLICIT else _rk4_rigid
+
+    def core_loop(o, G, ph, P, R_, RD, RDD, noise, meas, ratio, dt,
+                  substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
+                  act_mode, act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step,
+                  sens_fa, delay, TAUC, fr, mk, my0, mdy, k_last,
+                  s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, lo, hi, law,
+                  ops):
+        """Runs ``lo..hi-1`` as :func:`_make_block_loop`'s loop, the law called through
+        its address ``law``."""
+        n_samples = R_.shape[0]
+        h = dt / substeps
+        n_meas = meas.shape[1]
+        rec_cmd = TAUC.shape[1] > 0
+        sat_on = (act_mode & 1) != 0
+        keep_tau = TAUF.shape[0] > 0
+        n_g, n_st, n_dg = G.shape[1], st0.shape[1], DG.shape[2]
+        ns, nd = max(n_st, 1), max(n_dg, 1)
+        o_g = rows
+        o_st = o_g + n_g
+        o_sn = o_st + ns
+        o_dg = o_sn + ns
+        FA = np.zeros((ML.N_FACC, n, LW))
+        IA = np.zeros((ML.N_IACC, n, LW), dtype=np.int64)
+        PHIb = np.zeros((n, LW))
+        WSall = np.zeros((o_dg + nd, LW))
+        ws = units.addr_of(WSall)
+        WS = numba.carray(units.as_ptr(ws), (rows, LW))    # the core's rows, fixed shape
+        pa = WS[o_pa:o_pa + n_pa]
+        pn = WS[o_pn:o_pn + n_ph]
+        q = WS[o_x:o_x + n]
+        qd = WS[o_x + n:o_x + 2 * n]
+        qm = WS[o_x + 2 * n:o_x + 3 * n]
+        qdm = WS[o_x + 3 * n:o_x + 4 * n]
+        tau = WS[o_x + 4 * n:o_x + 5 * n]
+        ta = WS[o_x + 5 * n:o_x + 6 * n]
+        u = WS[o_x + 6 * n:o_x + 7 * n]
+        TC = WS[o_x + 7 * n:o_x + 8 * n]
+        K = WS[o_k:o_k + 10 * n].reshape((10, n, LW))
+        Wp = WS[o_pw:o_pw + NW * n].reshape((NW, n, LW))
+        Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
+        Zp = WS[o_pw + NW * n + n * n:o_pa]
+        g = WSall[o_g:o_g + n_g]
+        st = WSall[o_st:o_st + ns]
+        sn = WSall[o_sn:o_sn + ns]
+        dg = WSall[o_dg:o_dg + nd]
+        alive = np.zeros(LW, dtype=np.bool_)
+        ns_ = n if sens_mode != 0 else 0
+        NZ = np.zeros((2 * ns_, LW))
+        QP = np.zeros((ns_, LW))
+        VF = np.zeros((ns_, LW))
+        DB = np.zeros((delay + 1 if delay > 0 else 0, n, LW))
+        o0, o1, o2, o3, o4 = o
+        pr = units.addr_of(R_)
+        prd = units.addr_of(RD)
+        prdd = units.addr_of(RDD)
+        for b0 in range(lo, hi, LW):
+            nl = min(LW, hi - b0)
+            lanes = range(LW)
+            live = range(nl)
+            for l in lanes:
+                b = b0 + min(l, nl - 1)
+                for j in range(n_pa):
+                    pa[j, l] = P[b if P.shape[0] > 1 else 0, j]
+                for j in range(n_ph):
+                    pn[j, l] = ph[j]
+                for j in range(n_g):
+                    g[j, l] = G[b if G.shape[0] > 1 else 0, j]
+                for i in range(n):
+                    q[i, l] = q0[b, i]
+                    qd[i, l] = qd0[b, i]
+                for j in range(n_st):
+                    st[j, l] = st0[b, j]
+                for i in range(n):
+                    PHIb[i, l] = phi[b if phi.shape[0] > 1 else 0, i]
+                alive[l] = l < nl
+            ML.reset_lanes(FA, IA, n, nl)
+            n_alive = nl
+            for k in range(n_samples):
+                km = k if n_meas > 1 else 0
+                if sens_mode == 0:
+                    for i in range(n):
+                        for l in lanes:
+                            b = b0 + min(l, nl - 1)
+                            qm[i, l] = q[i, l] + meas[b, km, i]
+                            qdm[i, l] = qd[i, l] + meas[b, km, n + i]
+                else:
+                    for l in lanes:
+                        b = b0 + min(l, nl - 1)
+                        for i in range(2 * n):
+                            NZ[i, l] = meas[b, km, i]
+                        engine.sense(sens_mode, q, qd, NZ, qm, qdm, QP, VF, sens_step,
+                                     sens_fa, dt, k == 0, n, l)
+                rec_now = rec_every > 0 and k % rec_every == 0
+                diag = rec_now
+                for j in range(n):
+                    diag = diag or mk[j] == k
+                off = 8 * n * k
+                units.call_void(law, (ws, pr + off, prd + off, prdd + off, dt, o0, o1, o2,
+                                      o3, o4, np.int64(diag), ops))
+                for j in range(n_st):
+                    for l in lanes:
+                        st[j, l] = sn[j, l]
+                cmd = tau
+                if delay > 0:
+                    for l in lanes:
+                        engine.delay_command(DB, tau, TC, k, delay, n, l)
+                    cmd = TC
+                if act_mode != 0:
+                    for l in lanes:
+                        engine.actuate(act_mode, cmd, ta, act_lim, act_step, act_alpha,
+                                       act_vmax, qd, k == 0, l)
+                else:
+                    for i in range(n):
+                        for l in lanes:
+                            ta[i, l] = cmd[i, l]
+                kd = k // ratio
+                if rec_now:
+                    row = k // rec_every
+                    for l in live:
+                        if alive[l]:
+                            engine.record_lane(Q, QD, TAU, D, TAUC, DG, b0 + l, row, kd, q, qd,
+                                               ta, tau, dg, noise, n, rec_cmd, l)
+                if keep_tau:
+                    for i in range(n):
+                        for l in live:
+                            TAUF[k, i, b0 + l - tauf_lo] = ta[i, l]
+                ML.accumulate(k, q, qd, R_, ta, dg, FA, IA, mk, my0, mdy, k_last, n_samples,
+                              s_off, eta_off, PHIb, use_phi, tau, act_lim, sat_on, n, nl)
+                if k == n_samples - 1:
+                    break
+                for i in range(n):
+                    for l in lanes:
+                        u[i, l] = ta[i, l] + noise[b0 + min(l, nl - 1), kd, i]
+                rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
+                n_alive -= engine.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
+                if n_alive == 0:
+                    break
+            ML.store_lanes(FACC, IACC, FA, IA, b0, n, nl)
+
+    return core_loop

@@ -26,7 +26,8 @@ from ._kernelcache import (LLVM_OPTIONS_LOCK, cache_base, compile_lock, kernel_c
 from .controllers import interface as li
 from .engine_arm import _make_block_loop
 
-__all__ = ["kernel_for", "run_fast"]
+__all__ = ["kernel_for", "run_fast", "run_fused", "run_split", "core_for", "ops_unit",
+           "law_unit"]
 
 
 
@@ -184,8 +185,20 @@ def _compile_locked(kernel, folder, sig, options: tuple, what: str) -> None:
 
 def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, int]],
              keep_tau: bool = False, threads: int = 1, name: str = "", tanh: bool = True,
-             on_done=None, layouts: tuple = ((), ()), lanes: int = engine.LANES) -> None:
-    """Compiled execution of the n-joint law ``law_n``: ``args`` as :func:`run_reference`
+             on_done=None, layouts: tuple = ((), ()), lanes: int = engine.LANES,
+             fused: bool = False) -> None:
+    """Compiled execution: the split engine (:func:`run_split`, each unit compiled alone)
+    for a law of the interface, the fused kernel (:func:`run_fused`) for a law of the
+    older per-lane form or when ``fused`` is asked; the same bits either way."""
+    run = run_fused if fused or not li.is_lanes_law(law_n) else run_split
+    run(law_n, args, margs, chunks, keep_tau=keep_tau, threads=threads, name=name,
+        tanh=tanh, on_done=on_done, layouts=layouts, lanes=lanes)
+
+
+def run_fused(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, int]],
+              keep_tau: bool = False, threads: int = 1, name: str = "", tanh: bool = True,
+              on_done=None, layouts: tuple = ((), ()), lanes: int = engine.LANES) -> None:
+    """Compiled execution in one fused kernel of the n-joint law ``law_n``: ``args`` as :func:`run_reference`
     after ``law`` (with ``ph`` the nominal arm parameters instead of ``nm``, and the
     nominal convention ``nom_mdh`` first), the metrics accumulated into ``margs``.
 
@@ -226,6 +239,189 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     def one(lo: int, hi: int) -> None:
         tauf = np.empty((n_samples, int(n), hi - lo)) if keep_tau else empty
         kernel(*call, tauf, lo, lo, hi)
+        if on_done is not None:
+            on_done(lo, hi, tauf)
+
+    if chunks:
+        engine.run_chunks(one, chunks, threads)
+
+
+# ------------------------------------------------------------------ the split engine
+_units: dict = {}
+
+
+def _unit_folder(prefix: str, *parts) -> str:
+    """A unit's cache folder: ``prefix`` and a hash of the kernel sources and ``parts``."""
+    h = hashlib.sha1(_digest().encode())
+    for p in parts:
+        h.update(p if isinstance(p, bytes) else repr(p).encode())
+    return f"{prefix}-{h.hexdigest()[:16]}"
+
+
+def _build_cfunc(fn, sig, folder: str | None, what: str):
+    """``numba.cfunc(sig)`` of ``fn`` (which compiles at once), cached in ``folder``
+    (None: not cached) under the kernels' LLVM options."""
+    import llvmlite.binding as llvm
+    with LLVM_OPTIONS_LOCK:
+        _announce(folder, what)
+        for opt in _LLVM_OPTIONS:
+            llvm.set_option("ltsmc", opt)
+        try:
+            if folder is None:
+                return numba.cfunc(sig, error_model="numpy")(fn)
+            with kernel_cache(folder), compile_lock(folder):
+                return numba.cfunc(sig, error_model="numpy", cache=True)(fn)
+        finally:
+            for opt in _LLVM_DEFAULTS:
+                llvm.set_option("ltsmc", opt)
+
+
+def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
+    """The model-ops unit (:mod:`ltsmc.units`) of a nominal model of ``kind`` (an arm's DH
+    convention or ``EXPLICIT``), ``n`` joints and ``n_ph`` parameters, with its friction
+    (``fric`` 0.0: none, left out) on blocks of ``width`` lanes: a cfunc ``(region, op,
+    accel_units)`` computing :func:`~ltsmc.controllers.interface.torque_of` or
+    :func:`~ltsmc.controllers.interface.mass_matrix` on the rows of its region."""
+    from . import units
+    from .arms._rbd import NW
+    key = ("ops", int(kind), int(n), int(n_ph), float(fric), int(width))
+    if key in _units:
+        return _units[key]
+    folder = _unit_folder("ops", key)
+    o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, rows = units.ops_rows(n, n_ph)
+    kind_c, n_c, fric_c, LW = int(kind), int(n), float(fric), int(width)
+
+    def ops_fn(region, op, accel_units):
+        W = numba.carray(units.as_ptr(region), (rows, LW))
+        m = li.Model(kind_c, n_c, W[o_p:o_p + n_ph],
+                     W[o_w:o_w + NW * n_c].reshape((NW, n_c, LW)), W[o_a:o_a + n_c],
+                     W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c],
+                     W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c)
+        if op == units.OP_TORQUE:
+            li.torque_of(m, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
+                         accel_units, range(LW))
+        else:
+            li.mass_matrix(m, range(LW))
+
+    ops_fn.__qualname__ = ops_fn.__name__ = "ops_" + folder[4:]
+    unit = _build_cfunc(ops_fn, units.OPS_SIG, folder,
+                        f"the model of {n} joints (once for every law)")
+    _units[key] = unit
+    return unit
+
+
+def law_unit(law_n, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, n_g: int,
+             n_st: int, n_dg: int, fric: float, tanh: bool, width: int, name: str = ""):
+    """The law unit (:mod:`ltsmc.units`) of the interface law ``law_n`` on a block buffer
+    of the arm shape ``(n, n_pa, n_ph)`` and the law's ``layouts``, gains, state and
+    diagnostics sizes: a cfunc ``units.LAW_SIG`` the core calls once per sample.  Its
+    model calls go to the ops unit whose address it receives; cached in a folder keyed by
+    the kernel sources, the law's source and all of the above."""
+    from . import units
+    from .arms._rbd import NW
+    key = ("law", law_n, int(n), int(kind), int(n_pa), int(n_ph), layouts, int(n_g),
+           int(n_st), int(n_dg), float(fric), bool(tanh), int(width))
+    if key in _units:
+        return _units[key]
+    jit_law = law_n if hasattr(law_n, "py_func") else register_jitable(law_n)
+    src = _law_source_key(law_n)
+    folder = None if src is None else _unit_folder("law", src, key[2:])
+    tag = folder[4:] if folder is not None else f"u{next(_anon)}"
+    lay = units.core_layout(n, n_pa, n_ph)
+    o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, _ = [
+        lay.o_mo + x for x in units.ops_rows(n, n_ph)]
+    ns, nd = max(int(n_st), 1), max(int(n_dg), 1)
+    o_g = lay.rows
+    o_st = o_g + int(n_g)
+    o_sn = o_st + ns
+    o_dg = o_sn + ns
+    rows = o_dg + nd
+    make_g = li.named_rows("Gains", layouts[0])[1]
+    make_d = li.named_rows("Diagnostics", layouts[1])[1]
+    n_c, kind_c, fric_c, tanh_c, LW = int(n), int(kind), float(fric), bool(tanh), int(width)
+    region_off = 8 * LW * lay.o_mo
+
+    def law_fn(ws, pr, prd, prdd, dt, o0, o1, o2, o3, o4, diag, ops):
+        W = numba.carray(units.as_ptr(ws), (rows, LW))
+        m = units.SplitModel(
+            kind_c, n_c, W[o_p:o_p + n_ph], W[o_w:o_w + NW * n_c].reshape((NW, n_c, LW)),
+            W[o_a:o_a + n_c], W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c],
+            W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c, ops, ws + region_off,
+            W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c])
+        c = li.Context(n_c, dt, (o0, o1, o2, o3, o4), W[2 * n_c:3 * n_c],
+                       W[3 * n_c:4 * n_c], numba.carray(units.as_ptr(pr), (n_c,)),
+                       numba.carray(units.as_ptr(prd), (n_c,)),
+                       numba.carray(units.as_ptr(prdd), (n_c,)), W[o_st:o_st + ns],
+                       W[o_sn:o_sn + ns], W[4 * n_c:5 * n_c], tanh_c, diag != 0)
+        jit_law(c, make_g(W[o_g:o_g + n_g]), m, make_d(W[o_dg:o_dg + nd]), range(LW))
+
+    law_fn.__qualname__ = law_fn.__name__ = "law_" + tag
+    try:
+        unit = _build_cfunc(law_fn, units.LAW_SIG, folder,
+                            f"{name or 'the law'} for {n} joints")
+    except numba.core.errors.NumbaError as err:
+        first = str(err).strip().splitlines()[0][:200]
+        raise engine.NotCompiledError(
+            f"{name or 'the law'} could not be compiled by numba ({first}); engine "
+            '"reference" (--engine reference) runs any Python law') from None
+    _units[key] = unit
+    return unit
+
+
+def core_for(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, width: int):
+    """The split engine's core (:func:`ltsmc.engine_arm._make_core_loop`) for a plant of
+    provider ``mdh``, ``n`` joints, ``n_pa`` plant and ``n_ph`` nominal parameters, plant
+    friction on or off, and ``width`` lanes: ``(dispatcher, cache folder)``."""
+    from .engine_arm import _make_core_loop
+    key = ("core", int(n), int(mdh), int(n_pa), int(n_ph), float(plant_fric), int(width))
+    if key in _units:
+        return _units[key]
+    folder = _unit_folder("core", key)
+    loop = _make_core_loop(*key[1:])
+    loop.__qualname__ = loop.__name__ = "core_" + folder[5:]
+    with kernel_cache(folder):
+        kernel = numba.njit(nogil=True, error_model="numpy", cache=True)(loop)
+    _units[key] = (kernel, folder)
+    return _units[key]
+
+
+def run_split(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, int]],
+              keep_tau: bool = False, threads: int = 1, name: str = "", tanh: bool = True,
+              on_done=None, layouts: tuple = ((), ()), lanes: int = engine.LANES) -> None:
+    """:func:`run_fast` on the split engine (:mod:`ltsmc.units`): the core of the plant,
+    the ops unit of the controller's model and the law's own unit, each compiled (or
+    loaded) alone; the same arguments, the same bits."""
+    nom_mdh, o, G, ph, P, mdh, n = args[:7]
+    rest = args[7:]
+    n_samples = rest[0].shape[0]
+    st0, DG = rest[11], rest[18]
+    n, n_pa, n_ph = int(n), int(P.shape[1]), int(ph.size)
+    plant_fric = li.friction_flag(mdh, P, n, rest[-1])
+    nom_fric = li.friction_flag(nom_mdh, ph, n)
+    core, folder = core_for(n, int(mdh), n_pa, n_ph, plant_fric, int(lanes))
+    ops = ops_unit(int(nom_mdh), n, n_ph, nom_fric, int(lanes))
+    law = law_unit(law_n, n, int(nom_mdh), n_pa, n_ph, layouts, int(G.shape[1]),
+                   int(st0.shape[1]), int(DG.shape[2]), nom_fric, bool(tanh), int(lanes),
+                   name=name)
+    # the reference rows are read through their address: C order, rows of n
+    R_, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in rest[:3])
+    rest = (R_, RD, RDD) + tuple(rest[3:])
+    call = tuple(np.array(a) if isinstance(a, np.ndarray) and not a.flags.writeable else a
+                 for a in (o, G, ph, P, *rest, *margs))
+    empty = np.empty((0, 0, 0))
+    sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0, 0, 0))
+    try:
+        _compile(core, folder, sig, what=f"the engine core for {n} joints (once for every "
+                 "law)")
+    except numba.core.errors.NumbaError as err:
+        first = str(err).strip().splitlines()[0][:200]
+        raise engine.NotCompiledError(f"the engine core could not be compiled ({first})"
+                                      ) from None
+    law_addr, ops_addr = int(law.address), int(ops.address)
+
+    def one(lo: int, hi: int) -> None:
+        tauf = np.empty((n_samples, n, hi - lo)) if keep_tau else empty
+        core(*call, tauf, lo, lo, hi, law_addr, ops_addr)
         if on_done is not None:
             on_done(lo, hi, tauf)
 

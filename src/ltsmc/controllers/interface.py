@@ -37,9 +37,10 @@ from collections import namedtuple
 from typing import NamedTuple
 
 import numpy as np
+from numba import types
 from numba.extending import overload, register_jitable
 
-from .. import _libm
+from .. import _libm, units
 from ..arms import _rbd as R
 from ..models import _puma560_formulas as F
 
@@ -136,7 +137,6 @@ def model_torque(m, c, accel_units, lanes):
     torque_of(m, c.q, c.qd, c.tau, accel_units, lanes)
 
 
-@register_jitable(**JIT)
 def torque_of(m, q, qd, tau, accel_units, lanes):
     """:func:`model_torque` on explicit arrays ``q, qd, tau (n, lanes)``."""
     kind, n, ph, W, A, RB, S, T, M = m[:9]
@@ -165,7 +165,6 @@ def torque_of(m, q, qd, tau, accel_units, lanes):
             tau[i, l] = tau[i, l] + v * RB[i, l]
 
 
-@register_jitable(**JIT)
 def mass_matrix(m, lanes):
     """The nominal mass matrix into ``m.M[i, j, l]`` at the state of the last
     :func:`model_torque` (CRBA on an arm, from the link transforms it left; the explicit
@@ -173,6 +172,23 @@ def mass_matrix(m, lanes):
     kind, n, ph, W, A, RB, S, T, M = m[:9]
     if kind != EXPLICIT:            # the explicit model's is filled by model_torque
         R.crba(ph, n, M, W, lanes)
+
+
+def _is_split(m) -> bool:
+    """Whether a compiled law's model is the split engine's (:class:`ltsmc.units.
+    SplitModel`): its model calls then call the ops unit (decided by type, at compile
+    time)."""
+    return isinstance(m, types.BaseNamedTuple) and m.instance_class is units.SplitModel
+
+
+@overload(torque_of, jit_options=JIT, strict=False)
+def _torque_of_compiled(m, q, qd, tau, accel_units, lanes):
+    return units.split_torque_of if _is_split(m) else torque_of
+
+
+@overload(mass_matrix, jit_options=JIT, strict=False)
+def _mass_matrix_compiled(m, lanes):
+    return units.split_mass_matrix if _is_split(m) else mass_matrix
 
 
 @register_jitable(**JIT)
