@@ -290,6 +290,12 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
     folder = _unit_folder("ops", key)
     o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, rows = units.ops_rows(n, n_ph)
     kind_c, n_c, fric_c, LW = int(kind), int(n), float(fric), int(width)
+    # one provider per unit (a branch on the model's kind would type and lower the other
+    # provider too: the explicit PUMA's unit compiled RNEA and CRBA)
+    from .arms import _rbd as R
+    rigid = kind_c != li.EXPLICIT
+    torque = li.torque_rigid if rigid else li.torque_explicit
+    mass = R.crba if rigid else units.no_mass
 
     def ops_fn(region, op, accel_units):
         W = numba.carray(units.as_ptr(region), (rows, LW))
@@ -298,10 +304,10 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
                      W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c],
                      W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c)
         if op == units.OP_TORQUE:
-            li.torque_of(m, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
-                         accel_units, range(LW))
+            torque(m, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
+                   accel_units, range(LW))
         else:
-            li.mass_matrix(m, range(LW))
+            mass(m.params, n_c, m.M, m.W, range(LW))
 
     ops_fn.__qualname__ = ops_fn.__name__ = "ops_" + folder[4:]
     unit = _build_cfunc(ops_fn, units.OPS_SIG, folder,

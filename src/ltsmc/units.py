@@ -195,3 +195,9 @@ def split_mass_matrix(m, lanes):
     its torque call, as in ``interface.mass_matrix``)."""
     if m.kind != -1:
         call_void(m.ops, (m.region, OP_MASS, np.int64(0)))
+
+
+@register_jitable(**JIT)
+def no_mass(ph, n, M, W, lanes):
+    """The explicit model's mass matrix call: nothing (its torque call filled it)."""
+    return

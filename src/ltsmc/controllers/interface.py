@@ -139,30 +139,57 @@ def model_torque(m, c, accel_units, lanes):
 
 def torque_of(m, q, qd, tau, accel_units, lanes):
     """:func:`model_torque` on explicit arrays ``q, qd, tau (n, lanes)``."""
-    kind, n, ph, W, A, RB, S, T, M = m[:9]
-    u = 1.0 * accel_units
-    for i in range(n):
-        for l in lanes:
-            T[i, l] = A[i, l] + u * RB[i, l]
-    if kind == EXPLICIT:
-        for l in lanes:
-            t = F.terms(ph, l, q[1, l], q[2, l])
-            n0, n1, n2 = F.bias(t, qd[0, l], qd[1, l], qd[2, l])
-            m0, m1, m2 = F.mass_times(t, T[0, l], T[1, l], T[2, l])
-            tau[0, l] = m0 + n0
-            tau[1, l] = m1 + n1
-            tau[2, l] = m2 + n2
-            # the mass matrix too, from the same terms (mass_matrix reads it: computing
-            # the terms again there doubled the law's trigonometry)
-            M[0, 0, l], M[0, 1, l], M[0, 2, l] = t[0], t[1], t[2]
-            M[1, 0, l], M[1, 1, l], M[1, 2, l] = t[1], t[3], t[4]
-            M[2, 0, l], M[2, 1, l], M[2, 2, l] = t[2], t[4], t[5]
+    if m[0] == EXPLICIT:
+        torque_explicit(m, q, qd, tau, accel_units, lanes)
     else:
-        R.rnea(ph, kind, n, q, qd, T, 1.0, m[9], tau, W, lanes)
-    v = 1.0 - u
-    for i in range(n):
+        torque_rigid(m, q, qd, tau, accel_units, lanes)
+
+
+@register_jitable(**JIT)
+def _accel_of(m, accel_units, lanes):
+    """``T = A + u RB`` (u = 1: acceleration units, 0: torque units)."""
+    u = 1.0 * accel_units
+    for i in range(m[1]):
         for l in lanes:
-            tau[i, l] = tau[i, l] + v * RB[i, l]
+            m[7][i, l] = m[4][i, l] + u * m[5][i, l]
+
+
+@register_jitable(**JIT)
+def _add_robust(m, tau, accel_units, lanes):
+    """``tau += (1 - u) RB`` (the robust term in torque units)."""
+    v = 1.0 - 1.0 * accel_units
+    for i in range(m[1]):
+        for l in lanes:
+            tau[i, l] = tau[i, l] + v * m[5][i, l]
+
+
+@register_jitable(**JIT)
+def torque_explicit(m, q, qd, tau, accel_units, lanes):
+    """:func:`torque_of` of the explicit PUMA model (``m.kind == EXPLICIT``); it fills the
+    mass matrix too."""
+    ph, T, M = m[2], m[7], m[8]
+    _accel_of(m, accel_units, lanes)
+    for l in lanes:
+        t = F.terms(ph, l, q[1, l], q[2, l])
+        n0, n1, n2 = F.bias(t, qd[0, l], qd[1, l], qd[2, l])
+        m0, m1, m2 = F.mass_times(t, T[0, l], T[1, l], T[2, l])
+        tau[0, l] = m0 + n0
+        tau[1, l] = m1 + n1
+        tau[2, l] = m2 + n2
+        # the mass matrix too, from the same terms (mass_matrix reads it: computing
+        # the terms again there doubled the law's trigonometry)
+        M[0, 0, l], M[0, 1, l], M[0, 2, l] = t[0], t[1], t[2]
+        M[1, 0, l], M[1, 1, l], M[1, 2, l] = t[1], t[3], t[4]
+        M[2, 0, l], M[2, 1, l], M[2, 2, l] = t[2], t[4], t[5]
+    _add_robust(m, tau, accel_units, lanes)
+
+
+@register_jitable(**JIT)
+def torque_rigid(m, q, qd, tau, accel_units, lanes):
+    """:func:`torque_of` of an arm's rigid-body model (RNEA)."""
+    _accel_of(m, accel_units, lanes)
+    R.rnea(m[2], m[0], m[1], q, qd, m[7], 1.0, m[9], tau, m[3], lanes)
+    _add_robust(m, tau, accel_units, lanes)
 
 
 def mass_matrix(m, lanes):
