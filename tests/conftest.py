@@ -21,3 +21,40 @@ def random_q(rng: np.random.Generator, n: int) -> np.ndarray:
 def tolerance_draws(rng: np.random.Generator, n: int) -> Puma560:
     base = Puma560Constants.published()
     return Puma560.stack([base.draw_within_tolerance(rng) for _ in range(n)])
+
+
+# ---------------------------------------------------------------- what the session compiled
+# Each process records the engine units and kernels it really compiled (not loaded from the
+# disk cache) in ltsmc.kernels.COMPILED; the xdist workers hand theirs to the controller,
+# which prints them all at the end, so that a test that starts compiling shows at once.
+def _compiled() -> list:
+    import sys
+    k = sys.modules.get("ltsmc.kernels")
+    return [list(x) for x in getattr(k, "COMPILED", [])]
+
+
+_FROM_WORKERS: list = []
+
+
+def pytest_sessionfinish(session, exitstatus):
+    out = getattr(session.config, "workeroutput", None)
+    if out is not None:                       # an xdist worker: hand the list over
+        import json
+        out["ltsmc_compiled"] = json.dumps(_compiled())
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    import json
+    _FROM_WORKERS.extend(json.loads(getattr(node, "workeroutput", {}).get("ltsmc_compiled",
+                                                                           "[]")))
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    rows = _FROM_WORKERS + _compiled()
+    total = sum(r[2] for r in rows)
+    terminalreporter.section("ltsmc: engine units compiled in this session")
+    terminalreporter.write_line(f"{len(rows)} compiled (not loaded from the disk cache), "
+                                f"{total:.0f} s in all")
+    for what, folder, sec in sorted(rows, key=lambda r: -r[2]):
+        terminalreporter.write_line(f"  {sec:7.1f} s  {what}  [{folder}]")

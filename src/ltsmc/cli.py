@@ -122,6 +122,18 @@ def build_parser() -> argparse.ArgumentParser:
     from .explore.command import add_parser as add_explore
     add_explore(sub)
 
+    wu = sub.add_parser(
+        "warmup", help="compile the engine for the shipped arms (once per machine)",
+        description="Compile the split engine's law-independent units (a core per arm "
+                    "and block width, the arm's model ops) for every shipped arm or the "
+                    "ones named, side by side in worker processes, with a progress bar; "
+                    "say where they are cached. A law then compiles alone in seconds.")
+    wu.add_argument("--arm", nargs="+", default=None, metavar="NAME",
+                    help="arms to warm (default: all): puma560 (the paper's explicit "
+                    "model), planar-2, puma560-6, panda, ur5")
+    wu.add_argument("--jobs", type=int, default=2, help="worker processes")
+    wu.set_defaults(func=commands.cmd_warmup)
+
     b = sub.add_parser(
         "bench", help="measure what a user waits for, with ratios",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,

@@ -34,6 +34,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_warmup(args: argparse.Namespace) -> int:
+    import time
+
+    from tqdm import tqdm
+
+    from . import warmup as W
+    arms = args.arm or list(W.ARMS)
+    t0 = time.perf_counter()
+    bar = tqdm(total=2 * len(arms), unit="unit", desc="warmup", file=sys.stderr,
+               disable=None)
+
+    def done(arm: str, width: int, seconds: float) -> None:
+        bar.update(1)
+        bar.write(f"{arm}: {width}-lane engine ready ({seconds:.1f} s)", file=sys.stderr)
+
+    W.warmup(arms, jobs=max(1, int(args.jobs)), progress=done)
+    bar.close()
+    print(f"warmed {len(arms)} arm(s) in {time.perf_counter() - t0:.0f} s; compiled units "
+          f"cached in {W.where()}")
+    return 0
+
+
 def default_out(path: Path, name: str) -> Path:
     """``results/<name>`` for a shipped scenario or a file named after its scenario, else
     ``results/<file stem>-<name>``: an edited copy of a scenario does not land in the

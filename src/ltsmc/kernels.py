@@ -59,6 +59,10 @@ _LLVM_DEFAULTS = engine._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
 
 _kernels: dict = {}
 
+#: every unit or kernel this process really compiled (not loaded from the disk cache):
+#: ``(what, cache folder, seconds)``, in order (the test suite prints it at its end)
+COMPILED: list[tuple[str, str, float]] = []
+
 
 _anon = itertools.count()     # names of kernels without a source file (not cached)
 _digest()                   # at import: see its docstring
@@ -169,15 +173,20 @@ def _compile_locked(kernel, folder, sig, options: tuple, what: str) -> None:
     import llvmlite.binding as llvm
     if folder is not None and tuple(sig) in kernel.overloads:
         return
+    import time
     _announce(folder, what)
     for opt in options:
         llvm.set_option("ltsmc", opt)
     try:
+        t0 = time.perf_counter()
+        hits = sum(kernel._cache_hits.values())
         if folder is None:
             kernel.compile(sig)
         else:
             with kernel_cache(folder), compile_lock(folder):
                 kernel.compile(sig)
+        if sum(kernel._cache_hits.values()) == hits:
+            COMPILED.append((what or kernel.__name__, folder or "", time.perf_counter() - t0))
     finally:
         for opt in _LLVM_DEFAULTS:
             llvm.set_option("ltsmc", opt)
@@ -261,16 +270,23 @@ def _unit_folder(prefix: str, *parts) -> str:
 def _build_cfunc(fn, sig, folder: str | None, what: str):
     """``numba.cfunc(sig)`` of ``fn`` (which compiles at once), cached in ``folder``
     (None: not cached) under the kernels' LLVM options."""
+    import time
+
     import llvmlite.binding as llvm
     with LLVM_OPTIONS_LOCK:
         _announce(folder, what)
         for opt in _LLVM_OPTIONS:
             llvm.set_option("ltsmc", opt)
         try:
+            t0 = time.perf_counter()
             if folder is None:
-                return numba.cfunc(sig, error_model="numpy")(fn)
-            with kernel_cache(folder), compile_lock(folder):
-                return numba.cfunc(sig, error_model="numpy", cache=True)(fn)
+                unit = numba.cfunc(sig, error_model="numpy")(fn)
+            else:
+                with kernel_cache(folder), compile_lock(folder):
+                    unit = numba.cfunc(sig, error_model="numpy", cache=True)(fn)
+            if unit.cache_hits == 0:
+                COMPILED.append((what, folder or "", time.perf_counter() - t0))
+            return unit
         finally:
             for opt in _LLVM_DEFAULTS:
                 llvm.set_option("ltsmc", opt)

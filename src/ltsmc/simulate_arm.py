@@ -219,7 +219,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                 int(sens_mode), sens_step, sens_fa, int(delay), TAUC, fr)
 
     if engine_name == "fast":
-        width = engine.LANES if lanes is None else lanes
+        width = engine.block_width(n_runs) if lanes is None else lanes
         if width not in engine.WIDTHS:
             raise ParameterError("lanes", "must be one of " + ", ".join(
                 str(w) for w in engine.WIDTHS) + " (runs per block of the compiled "

@@ -1,0 +1,76 @@
+"""``ltsmc warmup``: compile the engine's law-independent units for the shipped arms.
+
+The split engine (:mod:`ltsmc.units`) compiles, once per machine, a *core* per plant
+provider, arm shape and block width and a *model-ops* unit per nominal model; each law then
+compiles alone in seconds.  ``warmup`` builds those units ahead of time, for every shipped
+arm (or the ones named) and both block widths the engine chooses (16 lanes for a batch of
+at most 32 runs, 64 beyond), by running each arm's shipped SMC scenario for two samples:
+the same call, and so the same compiled signature, as a real run.  The arms compile side
+by side in worker processes (numba compiles one function at a time per process).
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Callable
+
+from . import engine
+from ._kernelcache import cache_base
+
+__all__ = ["ARMS", "warm_arm", "warmup"]
+
+#: the shipped arms and the shipped scenario whose plant and SMC warm each
+ARMS = {"puma560": "paper-smc", "planar-2": "planar-2-smc", "puma560-6": "puma560-6-smc",
+        "panda": "panda-smc", "ur5": "ur5-real-quintic"}
+
+
+def warm_arm(arm: str, width: int) -> tuple[str, int, float]:
+    """Compile (or load) the core and model-ops units of ``arm`` at ``width`` lanes, and
+    SMC's law unit beside them: two samples of its shipped scenario.  Returns ``(arm,
+    width, seconds)``."""
+    from .experiments.scenario import load_scenario, shipped_scenario_path
+    t0 = time.perf_counter()
+    sc = load_scenario(shipped_scenario_path(ARMS[arm]))
+    batch = 1 if width <= engine.SMALL_BATCH else engine.SMALL_BATCH + 1
+    sc = sc.replace({"simulation.duration": 2 * sc.simulation.control_dt,
+                     "simulation.batch": batch, "simulation.record": "metrics"})
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sc.run_metrics(threads=1, raise_on_failure=False)
+    return arm, width, time.perf_counter() - t0
+
+
+def warmup(arms: list[str] | None = None, jobs: int = 2,
+           progress: Callable[[str, int, float], None] | None = None
+           ) -> list[tuple[str, int, float]]:
+    """Warm ``arms`` (default: every shipped arm) at both block widths in ``jobs`` worker
+    processes; ``progress(arm, width, seconds)`` is called as each finishes.  Returns
+    the finished ``(arm, width, seconds)`` in order of completion."""
+    from ._validation import ParameterError
+    arms = list(ARMS) if not arms else list(arms)
+    bad = [a for a in arms if a not in ARMS]
+    if bad:
+        raise ParameterError("--arm", "must be one of " + ", ".join(ARMS), bad[0])
+    work = [(a, w) for a in arms for w in (engine.LANES, engine.NARROW)]
+    done = []
+    if jobs <= 1:
+        for a, w in work:
+            done.append(warm_arm(a, w))
+            if progress:
+                progress(*done[-1])
+        return done
+    import multiprocessing as mp
+    with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as pool:
+        futures = [pool.submit(warm_arm, a, w) for a, w in work]
+        for f in as_completed(futures):
+            done.append(f.result())
+            if progress:
+                progress(*done[-1])
+    return done
+
+
+def where() -> str:
+    """The folder the compiled units are cached in."""
+    return cache_base()
