@@ -20,7 +20,8 @@ ROWS = {"engine", "engine_1_thread", "engine_metrics", "one_run", "limit_vector"
 
 def test_bench_json_runs_and_emits_the_documented_fields():
     res = subprocess.run([sys.executable, "-m", "ltsmc.cli", "bench", "--json", "--batch", "8",
-                          "--duration", "0.2", "--repeat", "1", "--no-rtb"],
+                          "--duration", "0.2", "--repeat", "1", "--no-rtb",
+                          "--no-fused"],
                          capture_output=True, text=True, check=True)
     data = json.loads(res.stdout)
     assert FIELDS <= set(data)
@@ -81,7 +82,7 @@ def test_bench_arm_rows_and_the_explicit_model_refused():
     from importlib.util import find_spec
 
     from ltsmc.bench_arm import format_arm_report, run_arm_bench
-    r = run_arm_bench("planar-2", states=50, repeat=1, batch=4, duration=0.2)
+    r = run_arm_bench("planar-2", states=50, repeat=1, batch=4, duration=0.2, fused=False)
     has_rtb = find_spec("roboticstoolbox") is not None
     assert set(r["per_evaluation_us"]) == {"compiled_fd_us", "numpy_fd_us"} | (
         {"rtb_accel_us"} if has_rtb else set())
@@ -108,12 +109,14 @@ def test_bench_cold_times_each_provider_on_an_empty_cache_of_its_own(monkeypatch
 
     from ltsmc import bench_cold
     seen = []
-    walls = iter([50.0, 3.0, 2.5, 20.0, 2.0, 2.2])
+    walls = iter([50.0, 3.0, 2.5, 6.0, 20.0, 2.0, 2.2, 4.5])
 
     def fake_process(cmd, cwd, env):
         cache = Path(env["NUMBA_CACHE_DIR"])
         scen = Path(cmd[cmd.index("run") + 1]).read_text()
         seen.append((cache, cache.exists() and any(cache.iterdir()), scen))
+        if "LTSMC_COMPILE_LOG" in env:                 # the cold run logs its units
+            Path(env["LTSMC_COMPILE_LOG"]).write_text('[["the core", "core-x", 40.0]]')
         cache.mkdir(exist_ok=True)
         (cache / "kernel.nbi").write_text("")          # the first run fills its cache
         return next(walls), 100.0                      # wall, peak RSS
@@ -125,14 +128,20 @@ def test_bench_cold_times_each_provider_on_an_empty_cache_of_its_own(monkeypatch
     first, second = rows.values()
     assert (first["cold_s"], first["warm_s"], first["compile_s"]) == (50.0, 2.5, 47.5)
     assert (second["cold_s"], second["warm_s"], second["compile_s"]) == (20.0, 2.0, 18.0)
-    assert [filled for _, filled, _ in seen] == [False, True, True] * 2
+    # a new law's first run on the filled cache, minus the warm run
+    assert (first["new_law_s"], second["new_law_s"]) == (3.5, 2.5)
+    assert first["units"] == [["the core", "core-x", 40.0]]
+    assert [filled for _, filled, _ in seen] == [False, True, True, True] * 2
     assert len({c for c, _, _ in seen}) == 2                      # a cache per provider
     assert all(c != tmp_path / "users-cache" for c, _, _ in seen)
     assert not (tmp_path / "users-cache").exists()
-    assert all("duration = 0.05" in s and s.count("duration = ") == 1 for _, _, s in seen)
-    assert 'arm = "puma560-6"' in seen[3][2] and "[robot]" not in seen[0][2]
+    assert all("duration = 0.05" in s and s.count("duration = ") == 1
+               for _, _, s in (seen[0], seen[4]))
+    assert all('type = "super-twisting"' in s for _, _, s in (seen[3], seen[7]))
+    assert 'arm = "puma560-6"' in seen[4][2] and "[robot]" not in seen[0][2]
     text = bench_cold.format_cold_report(rows)
-    assert "47.50" in text and "puma560-6-smc" in text
+    assert "47.50" in text and "puma560-6-smc" in text and "unit: the core" in text
+    assert "a new law (super-twisting) on the compiled engine: 3.50 s" in text
     assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "users-cache")
     res = subprocess.run([sys.executable, "-m", "ltsmc.cli", "bench", "--cold", "--arm",
                           "panda"], capture_output=True, text=True)

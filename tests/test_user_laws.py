@@ -91,8 +91,8 @@ def test_one_law_file_in_a_new_folder_loads_its_compiled_kernel(tmp_path):
     """A law module beside a scenario is named by its file's text: the same file copied to
     another folder (a study's worker imports it by its path, a test from its temporary
     folder) is the same module, and a new process loads its kernel from the disk cache
-    (numba's cache hit, no miss: a path-named module compiled the kernel again for every
-    new folder); an edited copy is a module of its own."""
+    (numba's cache hit, nothing compiled: a path-named module compiled the kernel again
+    for every new folder); an edited copy is a module of its own."""
     from ltsmc.experiments.scenario import controller_class
     text = (EXAMPLE / "integral_smc.py").read_text()
     for name, body in (("a", text), ("b", text), ("edited", text + "\n# edited\n")):
@@ -106,9 +106,9 @@ def test_one_law_file_in_a_new_folder_loads_its_compiled_kernel(tmp_path):
             "from ltsmc.experiments.scenario import controller_class\n"
             "cls = controller_class(sys.argv[1] + ':IntegralSMC')\n"
             "tr = simulate(cls(), duration=0.05, metrics=False)\n"
-            "(kernel, folder), = kernels._kernels.values()\n"
-            "print(folder, sum(kernel.stats.cache_hits.values()),\n"
-            "      sum(kernel.stats.cache_misses.values()), repr(float(tr.q[0, -1, 0])))\n")
+            "law, = [u for k, u in kernels._units.items() if k[0] == 'law']\n"
+            "mine = [c for c in kernels.COMPILED if 'IntegralSMC' in c[0]]\n"
+            "print(law.ltsmc_folder, law.cache_hits, len(mine), repr(float(tr.q[0, -1, 0])))\n")
     out = []
     for d in ("a", "b"):
         res = subprocess.run([sys.executable, "-c", code, str(tmp_path / d / "integral_smc.py")],

@@ -3,7 +3,10 @@
 Workload: the paper's SMC scenario with a boundary layer and the 40 % disturbance, RK4
 with one substep at 1 kHz, every run its own seed.  Rows (best of ``repeat`` timings):
 
-* ``engine``: :func:`ltsmc.simulate` of the batch, metrics off, every 100th sample kept;
+* ``engine``: :func:`ltsmc.simulate` of the batch, metrics off, every 100th sample kept
+  (the split engine: core, model ops and law compiled as units of their own);
+* ``engine_fused``: the same on the fused kernel (``engine_name = "fused"``: the law
+  inlined into the whole loop, one kernel per law), the split engine's yardstick;
 * ``engine_metrics``: :func:`ltsmc.simulate_metrics` (metrics from every sample, in the
   loop; spectra by FFT per chunk of runs), i.e. ``record = "metrics"``;
 * ``whole_run``: ``ltsmc run`` of the same scenario with ``batch`` runs and ``record =
@@ -248,8 +251,9 @@ def _cpu_name() -> str:
 # ------------------------------------------------------------------------ the bench
 def run_bench(batch: int = 1000, duration: float = 10.0, threads: int = 2, repeat: int = 3,
               with_rtb: bool = True, with_processes: bool = True,
-              progress: bool = True) -> dict[str, Any]:
-    """Run the benchmark and return its figures (``progress``: say what runs, on stderr)."""
+              progress: bool = True, fused: bool = True) -> dict[str, Any]:
+    """Run the benchmark and return its figures (``progress``: say what runs, on stderr;
+    ``fused``: time the fused kernel beside the split engine, compiling it once)."""
     from .experiments.scenario import load_scenario, shipped_scenario_path
     from .simulate import simulate, simulate_metrics
 
@@ -273,6 +277,12 @@ def run_bench(batch: int = 1000, duration: float = 10.0, threads: int = 2, repea
     rows["engine_1_thread"] = _best(lambda: simulate(
         ctrl, batch=batch, metrics=False, record_every=max(1, steps // 100),
         **{**kw, "threads": 1}), 1)
+    if fused:
+        say("the fused kernel (the law inlined into the whole loop; compiled once) ...")
+        simulate(ctrl, disturbance=dist, duration=0.01, engine_name="fused")
+        rows["engine_fused"] = _best(lambda: simulate(
+            ctrl, batch=batch, metrics=False, record_every=max(1, steps // 100),
+            engine_name="fused", **kw), repeat)
     say("engine with metrics in the loop ...")
     rows["engine_metrics"] = _best(lambda: simulate_metrics(ctrl, batch=batch, **kw), repeat)
     rows["one_run"] = _best(lambda: simulate(ctrl, batch=1, metrics=False, **kw), repeat)
@@ -323,6 +333,8 @@ def run_bench(batch: int = 1000, duration: float = 10.0, threads: int = 2, repea
         "wall_s": rows,
         "ratios": {
             "engine / limit_vector": rows["engine"] / rows["limit_vector"],
+            **({"engine (split) / engine_fused": rows["engine"] / rows["engine_fused"]}
+               if fused else {}),
             "engine_metrics / engine": rows["engine_metrics"] / rows["engine"],
             "limit_scalar / limit_vector": rows["limit_scalar"] / rows["limit_vector"],
             "engine_1_thread / engine": rows["engine_1_thread"] / rows["engine"],

@@ -57,7 +57,7 @@ class UserSMC(SMC):
 
 def run_arm_bench(name: str, states: int = 4000, repeat: int = 3,
                   with_rtb: bool = True, batch: int = 0, duration: float = 10.0,
-                  threads: int = 2) -> dict[str, Any]:
+                  threads: int = 2, fused: bool = True) -> dict[str, Any]:
     """Forward dynamics of one arm, per evaluation, side by side in one process: the
     compiled kernels over a batch of ``states``, the numpy path, and baselines
     (roboticstoolbox's ``accel`` per state from Python; Pinocchio's ``aba`` is not built
@@ -104,18 +104,21 @@ def run_arm_bench(name: str, states: int = 4000, repeat: int = 3,
         sc = load_scenario(shipped_scenario_path(f"{name}-smc")).replace(
             {"simulation.duration": duration, "simulation.batch": batch})
         rows = {}
-        for label, ctrl in (("shipped SMC", sc.controller),
+        laws = [("shipped SMC", sc.controller, "fast")]
+        if fused:                 # the same law on the fused kernel (compiled once)
+            laws.append(("shipped SMC, fused kernel", sc.controller, "fused"))
+        for label, ctrl, eng in (*laws,
                             ("user's copy of SMC", UserSMC(**{
                                 f.name: getattr(sc.controller, f.name)
-                                for f in fields(sc.controller) if f.init}))):
+                                for f in fields(sc.controller) if f.init}), "fast")):
             run = replace(sc, controller=ctrl)
             # compile / load from the cache: a short run of the same law (Scenario.replace
             # rebuilds the controller from the table, i.e. the shipped SMC, so the law is
             # put back; without it the user law's timed run included its compile)
             replace(sc.replace({"simulation.duration": 0.1}), controller=ctrl).run_metrics(
-                threads=threads)
+                threads=threads, engine_name=eng)
             t0 = time.perf_counter()
-            run.run_metrics(threads=threads)
+            run.run_metrics(threads=threads, engine_name=eng)
             rows[label] = time.perf_counter() - t0
         wall = rows["shipped SMC"]
         out["closed_loop"] = {"scenario": f"{name}-smc", "batch": batch,
@@ -123,6 +126,9 @@ def run_arm_bench(name: str, states: int = 4000, repeat: int = 3,
                               "run_seconds_per_wall_second": batch * duration / wall,
                               "user_law_wall_s": rows["user's copy of SMC"],
                               "user_law / shipped": rows["user's copy of SMC"] / wall,
+                              **({"fused_wall_s": rows["shipped SMC, fused kernel"],
+                                  "split / fused": wall / rows["shipped SMC, fused kernel"]}
+                                 if fused else {}),
                               "us_per_run_step_per_thread": wall * threads
                               / (batch * duration / sc.simulation.control_dt) * 1e6}
     return out
@@ -144,4 +150,7 @@ def format_arm_report(r: dict[str, Any]) -> str:
                   f"{c['us_per_run_step_per_thread']:.2f} us per run-step and thread)",
                   f"the same work with a user's copy of the SMC law: "
                   f"{c['user_law_wall_s']:.1f} s ({c['user_law / shipped']:.2f} x the shipped)"]
+        if "fused_wall_s" in c:
+            lines.append(f"the same work on the fused kernel (one per law): "
+                         f"{c['fused_wall_s']:.1f} s (split / fused {c['split / fused']:.2f})")
     return "\n".join(lines)

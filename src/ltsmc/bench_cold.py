@@ -6,6 +6,12 @@ fresh process on an empty kernel cache (its own ``NUMBA_CACHE_DIR``), then twice
 the cache it filled; ``compile_s`` is the cold run minus the best warm one: the compiling
 of every kernel the run needs and numba's writing of its cache, without the start-up,
 the simulation and the files, which both runs share.
+
+The split engine compiles units (:mod:`ltsmc.units`): each row also lists the units the
+cold run compiled with their seconds (``units``, logged by the process itself through
+``LTSMC_COMPILE_LOG``), and ``new_law_s``: the first run of another law (super-twisting)
+on the cache the cold run filled, minus the warm run, i.e. what a user waits for a law
+of their own once the engine is compiled.
 """
 
 from __future__ import annotations
@@ -45,11 +51,32 @@ def cold_compile(progress: Callable[[str], None] | None = None,
             env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp, "kernels"))}
             run = [sys.executable, "-m", "ltsmc.cli", "run", str(short), "--out", "out",
                    "--overwrite", "--no-figure"]
-            cold = _process(run, tmp, env)[0]
+            log = Path(tmp, "compiled.json")
+            cold = _process(run, tmp, {**env, "LTSMC_COMPILE_LOG": str(log)})[0]
+            units = _read_log(log)
             warm = min(_process(run, tmp, env)[0] for _ in range(2))
+            from .experiments.scenario import load_scenario
+            other = Path(tmp, "other.toml")
+            other.write_text(load_scenario(short).replace(
+                {"controller.type": NEW_LAW}).to_toml())
+            new = _process([*run[:4], str(other), *run[5:]], tmp, env)[0]
         rows[label] = {"scenario": name, "cold_s": cold, "warm_s": warm,
-                       "compile_s": cold - warm}
+                       "compile_s": cold - warm, "units": units, "new_law": NEW_LAW,
+                       "new_law_s": new - warm}
     return rows
+
+
+#: the law whose first run on a warm engine ``new_law_s`` times
+NEW_LAW = "super-twisting"
+
+
+def _read_log(path: Path) -> list[list[Any]]:
+    """The units a process compiled (``[what, folder, seconds]``), [] when it wrote none."""
+    import json
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
 
 
 def format_cold_report(rows: dict[str, dict[str, Any]]) -> str:
@@ -61,4 +88,9 @@ def format_cold_report(rows: dict[str, dict[str, Any]]) -> str:
     for label, r in rows.items():
         lines.append(f"{label:<32}{r['scenario']:<18}{r['cold_s']:>10.2f}"
                      f"{r['warm_s']:>10.2f}{r['compile_s']:>13.2f}")
+        for what, _, sec in r.get("units", []):
+            lines.append(f"    unit: {what:<52}{sec:>10.2f} s")
+        if "new_law_s" in r:
+            lines.append(f"    a new law ({r['new_law']}) on the compiled engine: "
+                         f"{r['new_law_s']:.2f} s")
     return "\n".join(lines)

@@ -35,8 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="output folder (default: results/<scenario name>, or "
                                  "results/<file>-<name> when the file is named otherwise)")
     r.add_argument("--no-figure", action="store_true", help="do not write figure.png")
-    r.add_argument("--engine", choices=("fast", "reference"), default="fast",
-                   help="compiled engine (default) or the numpy reference loop")
+    r.add_argument("--engine", choices=("fast", "fused", "reference"), default="fast",
+                   help="compiled split engine (default), the fused kernel (one per law, "
+                   "the same bits) or the numpy reference loop")
     r.add_argument("--overwrite", action="store_true",
                    help="replace results of a different scenario already in --out")
     r.set_defaults(func=commands.cmd_run)
@@ -155,6 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="instead: the compile time of each dynamics provider's kernel (a "
                    "short shipped run in a fresh process on an empty kernel cache, minus "
                    "the same run warm; minutes on a slow machine)")
+    b.add_argument("--no-fused", action="store_true",
+                   help="skip the fused kernel's row (the split engine's yardstick; its "
+                   "first use compiles it)")
     b.add_argument("--no-processes", action="store_true",
                    help="skip the fresh-process rows (whole run, start-up)")
     b.set_defaults(func=commands.cmd_bench)

@@ -237,7 +237,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return 0
     if args.arm:
         r = run_arm_bench(args.arm, repeat=max(1, args.repeat), with_rtb=not args.no_rtb,
-                          batch=args.batch, duration=args.duration, threads=args.threads)
+                          batch=args.batch, duration=args.duration, threads=args.threads,
+                          fused=not args.no_fused)
         print(json.dumps(r, indent=2) if args.json else format_arm_report(r))
         return 0
     for key in ("batch", "threads", "repeat"):
@@ -247,6 +248,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise ParameterError("--duration", "must be > 0", args.duration)
     result = run_bench(batch=args.batch, duration=args.duration, threads=args.threads,
                        repeat=args.repeat, with_rtb=not args.no_rtb,
-                       with_processes=not args.no_processes, progress=not args.json)
+                       with_processes=not args.no_processes, progress=not args.json,
+                       fused=not args.no_fused)
     print(json.dumps(result, indent=2) if args.json else format_report(result))
     return 0

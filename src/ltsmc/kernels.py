@@ -64,6 +64,18 @@ _kernels: dict = {}
 COMPILED: list[tuple[str, str, float]] = []
 
 
+def _write_compile_log() -> None:
+    """At exit, the units this process compiled as JSON into ``$LTSMC_COMPILE_LOG``."""
+    import json
+    import os
+    path = os.environ.get("LTSMC_COMPILE_LOG")
+    if path:
+        Path(path).write_text(json.dumps([list(x) for x in COMPILED]))
+
+
+import atexit  # noqa: E402  (beside the function it registers)
+atexit.register(_write_compile_log)
+
 _anon = itertools.count()     # names of kernels without a source file (not cached)
 _digest()                   # at import: see its docstring
 
@@ -286,6 +298,7 @@ def _build_cfunc(fn, sig, folder: str | None, what: str):
                     unit = numba.cfunc(sig, error_model="numpy", cache=True)(fn)
             if unit.cache_hits == 0:
                 COMPILED.append((what, folder or "", time.perf_counter() - t0))
+            unit.ltsmc_folder = folder             # where it is cached (None: nowhere)
             return unit
         finally:
             for opt in _LLVM_DEFAULTS:

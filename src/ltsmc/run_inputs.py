@@ -112,8 +112,8 @@ def sampled_inputs(reference, disturbance, measurement, n: int, duration, contro
     runs_arr = np.asarray(list(runs), dtype=np.int64)
     if runs_arr.ndim != 1 or runs_arr.size == 0 or (runs_arr < 0).any():
         raise ParameterError("runs", "must be a non-empty list of integers >= 0", list(runs))
-    if engine_name not in ("fast", "reference"):
-        raise ParameterError("engine", 'must be "fast" or "reference"', engine_name)
+    if engine_name not in ("fast", "fused", "reference"):
+        raise ParameterError("engine", 'must be "fast", "fused" or "reference"', engine_name)
     n_t = n_samples_for(duration, control_dt)
     t_all = np.arange(n_t) * control_dt
     R, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(t_all))

@@ -90,7 +90,7 @@ def simulate(
     runs: Sequence[int] | None = None,
     uncertainty: Uncertainty | None = None,
     record_every: int = 1,
-    engine_name: Literal["fast", "reference"] = "fast",
+    engine_name: Literal["fast", "fused", "reference"] = "fast",
     q_max: float = Q_MAX,
     qd_max: float = QD_MAX,
     info: dict[str, Any] | None = None,
@@ -129,7 +129,10 @@ def simulate(
     record_every
         Keep every N-th sample (N = 1 keeps all).  Metrics always use every sample.
     engine_name
-        ``"fast"`` (compiled, default) or ``"reference"`` (numpy loop, same formulas).
+        ``"fast"`` (compiled, default: the split engine, each unit compiled alone),
+        ``"fused"`` (compiled: one kernel fusing the law with the plant, compiled per law;
+        the same bits, kept for comparison) or ``"reference"`` (numpy loop, same
+        formulas).
     q_max, qd_max
         Divergence bounds on ``|q|`` (rad) and ``|qd|`` (rad/s).
     measurement
@@ -205,7 +208,7 @@ def simulate_metrics(
     seed: int = 0,
     runs: Sequence[int] | None = None,
     uncertainty: Uncertainty | None = None,
-    engine_name: Literal["fast", "reference"] = "fast",
+    engine_name: Literal["fast", "fused", "reference"] = "fast",
     q_max: float = Q_MAX,
     qd_max: float = QD_MAX,
     threads: int | None = None,

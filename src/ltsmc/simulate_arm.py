@@ -218,7 +218,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                 QD, TAU, D, DG, fail, int(act_mode), act_lim, act_step, act_alpha, act_vmax,
                 int(sens_mode), sens_step, sens_fa, int(delay), TAUC, fr)
 
-    if engine_name == "fast":
+    if engine_name in ("fast", "fused"):
         width = engine.block_width(n_runs) if lanes is None else lanes
         if width not in engine.WIDTHS:
             raise ParameterError("lanes", "must be one of " + ", ".join(
@@ -243,7 +243,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                             # a shipped law declares it; a user law is probed
                             tanh=bool(controller.needs_tanh()) if shipped else reaches_tanh,
                             on_done=on_done,
-                            layouts=layouts)
+                            layouts=layouts, fused=engine_name == "fused")
         fail = out[5]
         m = None
         if want_metrics:
