@@ -420,6 +420,48 @@ def core_for(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, width: i
     return _units[key]
 
 
+def _cached(folder: str | None) -> bool:
+    """Whether ``folder`` holds a compiled unit already (numba's index files)."""
+    if folder is None:
+        return False
+    path = Path(cache_base()) / folder
+    return path.is_dir() and any(path.glob("*.nbi"))
+
+
+#: set to 0 to compile every unit in this process (``LTSMC_COMPILE_ASIDE``)
+_ASIDE_ENV = "LTSMC_COMPILE_ASIDE"
+_aside: dict = {}
+
+
+def _core_aside(key: tuple, folder: str, sig: tuple):
+    """Compile the core of ``key`` for ``sig`` in a child process (numba compiles one
+    function at a time in a process, so the law and model units compile here meanwhile,
+    on the other core), unless it is cached, compiled here already, being compiled aside,
+    or the machine has one core; returns the child (``subprocess.Popen``) or None."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+    if os.environ.get(_ASIDE_ENV, "1") == "0" or (os.cpu_count() or 1) < 2 or \
+            _cached(folder) or folder in _aside:
+        return _aside.get(folder)
+    code = ("import pickle, sys\n"
+            "key, sig, path = pickle.loads(sys.stdin.buffer.read())\n"
+            "sys.path[:0] = path\n"
+            "from ltsmc import kernels\n"
+            "kernel, folder = kernels.core_for(*key[1:])\n"
+            "kernels._compile(kernel, folder, sig)\n")
+    try:
+        child = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        child.stdin.write(pickle.dumps((key, sig, list(sys.path))))
+        child.stdin.close()
+    except OSError:
+        return None
+    _aside[folder] = child
+    return child
+
+
 def run_split(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, int]],
               keep_tau: bool = False, threads: int = 1, name: str = "", tanh: bool = True,
               on_done=None, layouts: tuple = ((), ()), lanes: int = engine.LANES) -> None:
@@ -433,11 +475,8 @@ def run_split(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, 
     n, n_pa, n_ph = int(n), int(P.shape[1]), int(ph.size)
     plant_fric = li.friction_flag(mdh, P, n, rest[-1])
     nom_fric = li.friction_flag(nom_mdh, ph, n)
-    core, folder = core_for(n, int(mdh), n_pa, n_ph, plant_fric, int(lanes))
-    ops = ops_unit(int(nom_mdh), n, n_ph, nom_fric, int(lanes))
-    law = law_unit(law_n, n, int(nom_mdh), n_pa, n_ph, layouts, int(G.shape[1]),
-                   int(st0.shape[1]), int(DG.shape[2]), nom_fric, bool(tanh), int(lanes),
-                   name=name)
+    key = ("core", n, int(mdh), n_pa, n_ph, float(plant_fric), int(lanes))
+    core, folder = core_for(*key[1:])
     # the reference rows are read through their address: C order, rows of n
     R_, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in rest[:3])
     rest = (R_, RD, RDD) + tuple(rest[3:])
@@ -445,6 +484,14 @@ def run_split(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, 
                  for a in (o, G, ph, P, *rest, *margs))
     empty = np.empty((0, 0, 0))
     sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0, 0, 0))
+    child = None if tuple(sig) in core.overloads else _core_aside(key, folder, sig)
+    ops = ops_unit(int(nom_mdh), n, n_ph, nom_fric, int(lanes))
+    law = law_unit(law_n, n, int(nom_mdh), n_pa, n_ph, layouts, int(G.shape[1]),
+                   int(st0.shape[1]), int(DG.shape[2]), nom_fric, bool(tanh), int(lanes),
+                   name=name)
+    if child is not None:
+        child.wait()             # then the core loads from the cache (or, if the child
+        _aside.pop(folder, None)  # failed, compiles here)
     try:
         _compile(core, folder, sig, what=f"the engine core for {n} joints (once for every "
                  "law)")
