@@ -490,8 +490,14 @@ def run_split(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, 
                    int(st0.shape[1]), int(DG.shape[2]), nom_fric, bool(tanh), int(lanes),
                    name=name)
     if child is not None:
+        import time
+        t0 = time.perf_counter()
         child.wait()             # then the core loads from the cache (or, if the child
         _aside.pop(folder, None)  # failed, compiles here)
+        if child.returncode == 0 and _cached(folder):
+            COMPILED.append((f"the engine core for {n} joints, in a child process (the "
+                             "wait after this process's own units)", folder,
+                             time.perf_counter() - t0))
     try:
         _compile(core, folder, sig, what=f"the engine core for {n} joints (once for every "
                  "law)")
