@@ -46,8 +46,10 @@ def test_a_compile_is_announced_on_a_terminal_only_when_nothing_is_cached(tmp_pa
     EA._announce("arm-loop-0123456789abcdef", "the kernel of SMC.law_n for 2 joints")
     assert out.getvalue().startswith("ltsmc: compiling the kernel of SMC.law_n for 2 joints "
                                      "(once, cached in ")
-    (tmp_path / "arm-loop-0123456789abcdef").mkdir()
-    (tmp_path / "arm-loop-0123456789abcdef" / "block_loop-1.py311.nbi").write_bytes(b"")
+    # numba's layout: an index file in a folder per source file inside the unit's folder
+    (tmp_path / "arm-loop-0123456789abcdef" / "ltsmc_0123").mkdir(parents=True)
+    (tmp_path / "arm-loop-0123456789abcdef" / "ltsmc_0123" / "block_loop-1.py311.nbi"
+     ).write_bytes(b"")
     out.truncate(0)
     out.seek(0)
     EA._announce("arm-loop-0123456789abcdef", "the kernel")      # cached: it only loads

@@ -157,18 +157,17 @@ def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
     return _kernels[key]
 
 
-def _announce(folder, what: str) -> None:
-    """On a terminal, say that a kernel compiles (tens of seconds, once: it is cached)
-    when its cache folder holds no compiled kernel yet."""
+def _announce(folder, what: str, wait: str = "tens of seconds") -> None:
+    """On a terminal, say that a kernel compiles (``wait``: how long it is expected to
+    take; once: it is cached) when its cache folder holds no compiled kernel yet."""
     import sys
     if not what or not sys.stderr.isatty():
         return
     path = None if folder is None else Path(cache_base()) / folder
-    if path is not None and path.is_dir() and any(path.glob("*.nbi")):
+    if path is not None and path.is_dir() and any(path.rglob("*.nbi")):
         return                                   # in the disk cache: it only loads
     where = "not cached" if path is None else f"cached in {path}"
-    print(f"ltsmc: compiling {what} (once, {where}; tens of seconds)", file=sys.stderr,
-          flush=True)
+    print(f"ltsmc: compiling {what} (once, {where}; {wait})", file=sys.stderr, flush=True)
 
 
 def _compile(kernel, folder, sig, options: tuple = _LLVM_OPTIONS, what: str = "") -> None:
@@ -279,14 +278,14 @@ def _unit_folder(prefix: str, *parts) -> str:
     return f"{prefix}-{h.hexdigest()[:16]}"
 
 
-def _build_cfunc(fn, sig, folder: str | None, what: str):
+def _build_cfunc(fn, sig, folder: str | None, what: str, wait: str = "a few seconds"):
     """``numba.cfunc(sig)`` of ``fn`` (which compiles at once), cached in ``folder``
     (None: not cached) under the kernels' LLVM options."""
     import time
 
     import llvmlite.binding as llvm
     with LLVM_OPTIONS_LOCK:
-        _announce(folder, what)
+        _announce(folder, what, wait)
         for opt in _LLVM_OPTIONS:
             llvm.set_option("ltsmc", opt)
         try:
@@ -340,7 +339,7 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
 
     ops_fn.__qualname__ = ops_fn.__name__ = "ops_" + folder[4:]
     unit = _build_cfunc(ops_fn, units.OPS_SIG, folder,
-                        f"the model of {n} joints (once for every law)")
+                        f"the model of {n} joints (once for every law)", "5-15 s")
     _units[key] = unit
     return unit
 
@@ -425,7 +424,7 @@ def _cached(folder: str | None) -> bool:
     if folder is None:
         return False
     path = Path(cache_base()) / folder
-    return path.is_dir() and any(path.glob("*.nbi"))
+    return path.is_dir() and any(path.rglob("*.nbi"))
 
 
 #: set to 0 to compile every unit in this process (``LTSMC_COMPILE_ASIDE``)
@@ -484,7 +483,11 @@ def run_split(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, 
                  for a in (o, G, ph, P, *rest, *margs))
     empty = np.empty((0, 0, 0))
     sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0, 0, 0))
-    child = None if tuple(sig) in core.overloads else _core_aside(key, folder, sig)
+    child = None
+    if tuple(sig) not in core.overloads:
+        _announce(folder, f"the engine core for {n} joints (once for every law)",
+                  f"about {5 * n} s on two cores")     # measured: 12 s for 3, 36 s for 7
+        child = _core_aside(key, folder, sig)
     ops = ops_unit(int(nom_mdh), n, n_ph, nom_fric, int(lanes))
     law = law_unit(law_n, n, int(nom_mdh), n_pa, n_ph, layouts, int(G.shape[1]),
                    int(st0.shape[1]), int(DG.shape[2]), nom_fric, bool(tanh), int(lanes),
