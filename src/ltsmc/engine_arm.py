@@ -10,10 +10,12 @@ Every law, shipped or a user's, is a function of the law interface
 
 * :func:`run_reference`: a Python loop over time, numpy over the batch (the oracle; any
   Python law runs here).
-* the block loop (:func:`_make_block_loop`), compiled by numba and run by
-  :func:`ltsmc.kernels.run_fast`: runs in blocks of :data:`LANES` lanes (one kernel per
-  law, provider and arm shape, :func:`ltsmc.kernels.kernel_for`); the laws', the models'
-  and the plant's loops over lanes are vectorised by LLVM.
+* the block loop (:func:`_make_core_loop`), compiled by numba and run by
+  :func:`ltsmc.kernels.run_fast`: runs in blocks of lanes, as the core of the split
+  engine (one per plant provider, arm shape and width; the law and the model's
+  operations are units of their own, :mod:`ltsmc.units`) or as one law's fused kernel
+  (:func:`ltsmc.unit_build.kernel_for`); the laws', the models' and the plant's loops
+  over lanes are vectorised by LLVM.
 
 Both fill the same output arrays; they agree to the last bit except where libm's and
 numpy's ``tanh`` differ (friction, tanh switching).
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from numba.extending import register_jitable
 
 from . import engine, units
 from . import metrics_loop as ML
@@ -80,199 +83,31 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
 LANES = engine.LANES   # runs per block of the arm kernel (lanes of the block buffer)
 
 
-def _make_block_loop(control, n: int, mdh: int, nom_mdh: int, n_pa: int, n_ph: int,
-                     n_g: int, n_st: int, n_dg: int, plant_fric: float, nom_fric: float,
-                     tanh: bool, width: int = LANES):
-    """The kernel around ``control`` (a ``register_jitable`` function ``control(o, g, nm,
-    dt, q, qd, r, rd, rdd, st, sn, tau, dg, lanes, tanh)`` calling one n-joint law on the
-    block's ``lanes``: a shipped law or a user's, :func:`kernel_for`) for one arm shape.
-
-    Runs go in blocks of ``width`` (:data:`LANES` unless asked).  Every per-run quantity of a block (parameters,
-    gains, state, torques, the RK4 stages, the models' work arrays) is a row-slice of one
-    block buffer whose width and row offsets are compile-time constants (``n``, the
-    conventions and the widths are closure constants), so the loops over lanes, which are
-    the innermost loops of every stage (``_rbd``, :func:`_rk4`), have affine, provably
-    disjoint accesses and LLVM vectorises them across runs.  A law of the interface
-    (:mod:`ltsmc.controllers.interface`) loops over the lanes itself, and its model calls
-    are vectorised too; a law of the older per-lane form runs lane by lane."""
-    from .arms._rbd import NW
-    ns = max(n_st, 1)
-    nd = max(n_dg, 1)
-    o_pa = 0
-    o_ph = o_pa + n_pa
-    o_g = o_ph + n_ph
-    o_x = o_g + n_g                       # q, qd, qm, qdm, tau, ta, u, tc
-    o_st = o_x + 8 * n
-    o_sn = o_st + ns
-    o_dg = o_sn + ns
-    o_k = o_dg + nd                       # RK4 stages (10, n)
-    o_pw = o_k + 10 * n                   # plant: W (NW, n), M (n, n), Z (n)
-    o_nw = o_pw + NW * n + n * n + n      # nominal: W (NW, n), A, RB, S, T (n), M (n, n)
-    rows = o_nw + NW * n + 4 * n + n * n
-    LW = int(width)
-    # one plant provider per kernel: a kernel holds only its own plant's dynamics (the
-    # explicit PUMA's SMC kernel compiled in 17 s instead of 21 s, as fast)
-    rk4 = _rk4_explicit if mdh == EXPLICIT else _rk4_rigid
-
-    def block_loop(o, G, ph, P, mdh_, n_, R_, RD, RDD, noise, meas, ratio, dt,
-                   substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
-                   act_mode, act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step,
-                   sens_fa, delay, TAUC, fr, mk, my0, mdy, k_last,
-                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, lo, hi):
-        """Runs ``lo..hi-1`` in blocks of LANES: simulate, record every ``rec_every``
-        samples (0: nothing), accumulate the metrics (``metrics_loop``) into ``FACC,
-        IACC``, and, when ``TAUF`` is not empty, keep the full-rate applied torque of runs
-        ``tauf_lo..`` in ``TAUF (n_samples, n, runs)``."""
-        n_samples = R_.shape[0]
-        h = dt / substeps
-        n_meas = meas.shape[1]
-        rec_cmd = TAUC.shape[1] > 0
-        sat_on = (act_mode & 1) != 0
-        keep_tau = TAUF.shape[0] > 0
-        FA = np.zeros((ML.N_FACC, n, LW))
-        IA = np.zeros((ML.N_IACC, n, LW), dtype=np.int64)
-        PHIb = np.zeros((n, LW))
-        WS = np.zeros((rows, LW))
-        pa = WS[o_pa:o_pa + n_pa]
-        pn = WS[o_ph:o_ph + n_ph]
-        g = WS[o_g:o_g + n_g]
-        q = WS[o_x:o_x + n]
-        qd = WS[o_x + n:o_x + 2 * n]
-        qm = WS[o_x + 2 * n:o_x + 3 * n]
-        qdm = WS[o_x + 3 * n:o_x + 4 * n]
-        tau = WS[o_x + 4 * n:o_x + 5 * n]
-        ta = WS[o_x + 5 * n:o_x + 6 * n]        # applied torque (after the actuator)
-        u = WS[o_x + 6 * n:o_x + 7 * n]         # applied torque plus disturbance
-        TC = WS[o_x + 7 * n:o_x + 8 * n]        # the delayed command reaching the drive
-        st = WS[o_st:o_st + ns]
-        sn = WS[o_sn:o_sn + ns]
-        dg = WS[o_dg:o_dg + nd]
-        K = WS[o_k:o_k + 10 * n].reshape((10, n, LW))
-        Wp = WS[o_pw:o_pw + NW * n].reshape((NW, n, LW))
-        Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
-        Zp = WS[o_pw + NW * n + n * n:o_nw]
-        Wn = WS[o_nw:o_nw + NW * n].reshape((NW, n, LW))
-        o2 = o_nw + NW * n
-        A = WS[o2:o2 + n]
-        RB = WS[o2 + n:o2 + 2 * n]
-        S = WS[o2 + 2 * n:o2 + 3 * n]
-        T = WS[o2 + 3 * n:o2 + 4 * n]
-        Mn = WS[o2 + 4 * n:o2 + 4 * n + n * n].reshape((n, n, LW))
-        nm = li.Model(nom_mdh, n, pn, Wn, A, RB, S, T, Mn, nom_fric)
-        alive = np.zeros(LW, dtype=np.bool_)
-        # the sensor's and the delay's buffers (ltsmc.sensors); empty when absent
-        ns_ = n if sens_mode != 0 else 0
-        NZ = np.zeros((2 * ns_, LW))
-        QP = np.zeros((ns_, LW))
-        VF = np.zeros((ns_, LW))
-        DB = np.zeros((delay + 1 if delay > 0 else 0, n, LW))
-        for b0 in range(lo, hi, LW):
-            nl = min(LW, hi - b0)
-            # the computing loops run over all LW lanes, a trip count known at compile
-            # time (with a run-time count the vectoriser needs run-time alias checks of
-            # every view, measured: 2.7 against 1.55 us per RK4 step and lane); the
-            # lanes past nl repeat the block's last run and are never read out
-            lanes = range(LW)
-            live = range(nl)
-            for l in lanes:
-                b = b0 + min(l, nl - 1)
-                for j in range(n_pa):
-                    pa[j, l] = P[b if P.shape[0] > 1 else 0, j]
-                for j in range(n_ph):
-                    pn[j, l] = ph[j]
-                for j in range(n_g):
-                    g[j, l] = G[b if G.shape[0] > 1 else 0, j]
-                for i in range(n):
-                    q[i, l] = q0[b, i]
-                    qd[i, l] = qd0[b, i]
-                for j in range(n_st):
-                    st[j, l] = st0[b, j]
-                for i in range(n):
-                    PHIb[i, l] = phi[b if phi.shape[0] > 1 else 0, i]
-                alive[l] = l < nl
-            ML.reset_lanes(FA, IA, n, nl)
-            n_alive = nl
-            for k in range(n_samples):
-                km = k if n_meas > 1 else 0
-                if sens_mode == 0:
-                    for i in range(n):
-                        for l in lanes:
-                            b = b0 + min(l, nl - 1)
-                            qm[i, l] = q[i, l] + meas[b, km, i]
-                            qdm[i, l] = qd[i, l] + meas[b, km, n + i]
-                else:
-                    for l in lanes:
-                        b = b0 + min(l, nl - 1)
-                        for i in range(2 * n):
-                            NZ[i, l] = meas[b, km, i]
-                        engine.sense(sens_mode, q, qd, NZ, qm, qdm, QP, VF, sens_step,
-                                     sens_fa, dt, k == 0, n, l)
-                # diagnostics are read on recorded samples and at each joint's step (the
-                # metrics' eta): the law may leave out work done only for them elsewhere
-                rec_now = rec_every > 0 and k % rec_every == 0
-                diag = rec_now
-                for j in range(n):
-                    diag = diag or mk[j] == k
-                control(o, g, nm, dt, qm, qdm, R_[k], RD[k], RDD[k], st, sn, tau, dg, lanes,
-                        tanh, diag)
-                for j in range(n_st):
-                    for l in lanes:
-                        st[j, l] = sn[j, l]
-                cmd = tau                       # the command reaching the drive
-                if delay > 0:
-                    for l in lanes:
-                        engine.delay_command(DB, tau, TC, k, delay, n, l)
-                    cmd = TC
-                if act_mode != 0:
-                    for l in lanes:
-                        engine.actuate(act_mode, cmd, ta, act_lim, act_step, act_alpha,
-                                       act_vmax, qd, k == 0, l)
-                else:
-                    for i in range(n):
-                        for l in lanes:
-                            ta[i, l] = cmd[i, l]
-                kd = k // ratio
-                if rec_now:
-                    row = k // rec_every
-                    for l in live:
-                        if alive[l]:
-                            engine.record_lane(Q, QD, TAU, D, TAUC, DG, b0 + l, row, kd, q, qd,
-                                               ta, tau, dg, noise, n, rec_cmd, l)
-                if keep_tau:
-                    for i in range(n):
-                        for l in live:
-                            TAUF[k, i, b0 + l - tauf_lo] = ta[i, l]
-                ML.accumulate(k, q, qd, R_, ta, dg, FA, IA, mk, my0, mdy, k_last, n_samples,
-                              s_off, eta_off, PHIb, use_phi, tau, act_lim, sat_on, n, nl)
-                if k == n_samples - 1:
-                    break
-                for i in range(n):
-                    for l in lanes:
-                        u[i, l] = ta[i, l] + noise[b0 + min(l, nl - 1), kd, i]
-                rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
-                n_alive -= engine.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
-                if n_alive == 0:
-                    break
-            ML.store_lanes(FACC, IACC, FA, IA, b0, n, nl)
-
-    return block_loop
-
-
-
-
-
-
 def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
-                    width: int = LANES):
-    """The split engine's core (:mod:`ltsmc.units`): the block loop of
-    :func:`_make_block_loop` without the law, which it calls at every sample through the
-    address ``law`` (a law unit, :func:`ltsmc.units_build.law_unit`) with the ops unit's
-    address ``ops``; one core per plant provider, arm shape, plant friction and width,
-    whatever the law.
+                    width: int = LANES, law_body=None, name: str = "core"):
+    """The block loop of the engine for one plant provider (``mdh``), arm shape, plant
+    friction and block ``width``: the core of the split engine (:mod:`ltsmc.units`),
+    which calls the law at every sample through the address ``law`` (a law unit,
+    :func:`ltsmc.unit_build.law_unit`) with the ops unit's address ``ops``, whatever the
+    law; or, given ``law_body`` (``unit_build._law_body`` of one law, its model inline),
+    the fused kernel of that law, which calls it directly.  ``name`` names the generated
+    step function (see ``unit_build.kernel_for``).
 
-    The block buffer holds the core's rows (:func:`ltsmc.units.core_layout`, compile-time
-    offsets) and after them the law's gains, state, new state and diagnostics, whose
-    widths are the run-time sizes of ``G``, ``st0`` and ``DG``."""
+    Runs go in blocks of ``width`` lanes, lane-major: every per-run quantity of a block
+    (parameters, gains, state, torques, the RK4 stages, the models' work rows) is a row
+    of one block buffer whose width and core row offsets are compile-time constants
+    (:func:`ltsmc.units.core_layout`), so the loops over lanes, the innermost loops of
+    every stage (``_rbd``, :func:`_rk4`), have affine, provably disjoint accesses and LLVM
+    vectorises them across runs.  The law's gains, state, new state and diagnostics follow
+    the core's rows, sized at run time by ``G``, ``st0`` and ``DG``."""
+    if law_body is None:
+        def step(law, ws, pr, prd, prdd, dt, o0, o1, o2, o3, o4, diag, ops):
+            units.call_void(law, (ws, pr, prd, prdd, dt, o0, o1, o2, o3, o4, diag, ops))
+    else:
+        def step(law, ws, pr, prd, prdd, dt, o0, o1, o2, o3, o4, diag, ops):
+            law_body(ws, pr, prd, prdd, dt, o0, o1, o2, o3, o4, diag, ops)
+    step.__qualname__ = step.__name__ = f"step_{name}"
+    step = register_jitable(error_model="numpy")(step)
     from .arms._rbd import NW
     lay = units.core_layout(n, n_pa, n_ph)
     mo = units.ops_rows(n, n_ph)
@@ -287,8 +122,11 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                   sens_fa, delay, TAUC, fr, mk, my0, mdy, k_last,
                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, lo, hi, law,
                   ops):
-        """Runs ``lo..hi-1`` as :func:`_make_block_loop`'s loop, the law called through
-        its address ``law``."""
+        """Runs ``lo..hi-1`` in blocks: simulate, record every ``rec_every`` samples (0:
+        nothing), accumulate the metrics (``metrics_loop``) into ``FACC, IACC``, and,
+        when ``TAUF`` is not empty, keep the full-rate applied torque of runs
+        ``tauf_lo..`` in ``TAUF (n_samples, n, runs)``; the law called through ``law``
+        (split) or inline (fused)."""
         n_samples = R_.shape[0]
         h = dt / substeps
         n_meas = meas.shape[1]
@@ -377,8 +215,8 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                 for j in range(n):
                     diag = diag or mk[j] == k
                 off = 8 * n * k
-                units.call_void(law, (ws, pr + off, prd + off, prdd + off, dt, o0, o1, o2,
-                                      o3, o4, np.int64(diag), ops))
+                step(law, ws, pr + off, prd + off, prdd + off, dt, o0, o1, o2, o3, o4,
+                     np.int64(diag), ops)
                 for j in range(n_st):
                     for l in lanes:
                         st[j, l] = sn[j, l]
