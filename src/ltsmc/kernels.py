@@ -292,4 +292,5 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
 
 
 # the builders (their module imports this one's helpers above)
-from .unit_build import _kernels, _units, core_for, kernel_for, law_unit, ops_unit  # noqa: E402,F401,E501
+from .unit_build import (_kernels, _units, core_for, kernel_for,  # noqa: E402,F401
+                         law_unit, ops_unit)

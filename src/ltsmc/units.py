@@ -1,20 +1,20 @@
 """The compile units of the split engine and the calls between them.
 
-A fused kernel (:func:`ltsmc.kernels.kernel_for`) compiles one law together with the whole
-plant, the law's nominal model, sensing, drives and the metric accumulators, so all of that
-law-independent code was optimised again for every law.  The split engine compiles three
-units instead, each cached on disk under a key of what it really depends on:
+A fused kernel (:func:`ltsmc.unit_build.kernel_for`) compiles one law together with the
+whole plant, the law's nominal model, sensing, drives and the metric accumulators, so all
+of that law-independent code is optimised again for every law.  The split engine
+compiles three units instead, each cached on disk under a key of what it depends on:
 
 * the **core** (:func:`ltsmc.engine_arm._make_core_loop`): time loop, sensing, delay,
   drives, the plant's RK4, the metric accumulators, the divergence check; per plant
   provider, joints, parameter counts, plant friction and block width.  It does not depend
   on the law;
-* the **model ops** (:func:`ops_unit`): the nominal model's inverse dynamics and mass
-  matrix (RNEA, CRBA or the explicit PUMA formulas), per model kind, joints, parameter
-  count, model friction and width;
-* the **law** (:func:`law_unit`): one law alone, with the law interface's light helpers
-  (switching functions, the sliding tail's bookkeeping), per law, its layouts, joints and
-  the block layout.
+* the **model ops** (:func:`ltsmc.unit_build.ops_unit`): the nominal model's inverse
+  dynamics and mass matrix (RNEA, CRBA or the explicit PUMA formulas), per model kind,
+  joints, parameter count, model friction and width;
+* the **law** (:func:`ltsmc.unit_build.law_unit`): one law alone, with the law
+  interface's light helpers (switching functions, the sliding tail's bookkeeping), per
+  law, its layouts, joints and the block layout.
 
 All three work on one block buffer ``WS (rows, width)``: the core's rows first (their
 offsets depend only on the arm), the law's gains, state and diagnostics after.  A unit
@@ -42,7 +42,7 @@ from numba.extending import intrinsic, register_jitable
 
 from .arms._rbd import NW
 
-__all__ = ["as_ptr", "as_iptr", "addr_of", "call_void", "SplitModel", "CoreLayout",
+__all__ = ["as_ptr", "addr_of", "call_void", "SplitModel", "CoreLayout",
            "OP_TORQUE", "OP_MASS", "LAW_SIG", "OPS_SIG"]
 
 JIT = dict(error_model="numpy")
@@ -65,16 +65,6 @@ OPS_SIG = types.void(types.int64, types.int64, types.int64)
 def as_ptr(typingctx, addr):
     """The int64 ``addr`` as a ``float64*`` (for ``numba.carray``)."""
     sig = types.CPointer(types.float64)(addr)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-    return sig, codegen
-
-
-@intrinsic
-def as_iptr(typingctx, addr):
-    """The int64 ``addr`` as an ``int64*``."""
-    sig = types.CPointer(types.int64)(addr)
 
     def codegen(context, builder, signature, args):
         return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
