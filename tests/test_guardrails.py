@@ -77,7 +77,8 @@ def test_the_kernel_key_covers_every_module_of_kernel_code():
     root = Path(ltsmc.__file__).resolve().parent
     covered = {f.relative_to(root).as_posix() for f in root.rglob("*.py")
                if b"register_jitable" in f.read_bytes() or b"njit" in f.read_bytes()}
-    for f in ("engine.py", "engine_arm.py", "kernels.py", "providers.py", "metrics_loop.py",
+    for f in ("engine.py", "engine_arm.py", "unit_build.py", "units.py", "providers.py",
+              "metrics_loop.py",
               "metric_registry.py", "arms/_rbd.py", "arms/_kinematics.py", "_trig.py",
               "models/_puma560_formulas.py", "controllers/smc.py", "controllers/ltsmc.py",
               "controllers/interface.py", "controllers/_sliding.py"):
