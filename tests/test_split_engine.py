@@ -57,3 +57,45 @@ def test_split_engine_equals_the_fused_kernel_bit_for_bit(name):
     for f in ("itae", "overshoot", "tv"):
         if hasattr(a, f):
             np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+
+
+def test_warmup_builds_both_block_widths_of_an_arm_and_refuses_an_unknown_arm():
+    """``ltsmc warmup`` compiles (or loads) an arm's core at both widths the engine
+    chooses; an arm it does not know is one line naming --arm."""
+    import subprocess
+    import sys
+
+    from ltsmc import warmup
+    from ltsmc._validation import ParameterError
+    seen = []
+    done = warmup.warmup(["puma560"], jobs=1, progress=lambda *r: seen.append(r))
+    assert sorted(w for _, w, _, _ in done) == [16, 64] and seen == done
+    assert all(why == "" for *_, why in done)
+    cores = {k[-1] for k in kernels._units if k[0] == "core" and k[1] == 3}
+    assert {16, 64} <= cores
+    with pytest.raises(ParameterError, match="--arm"):
+        warmup.warmup(["no-such-arm"])
+    res = subprocess.run([sys.executable, "-m", "ltsmc.cli", "warmup", "--arm", "nope"],
+                         capture_output=True, text=True)
+    assert res.returncode == 2 and res.stderr.strip().startswith("error: --arm:")
+
+
+@pytest.mark.slow
+def test_a_cold_core_compiled_in_a_child_process_is_loaded_not_compiled_again(tmp_path):
+    """On an empty cache the core compiles in a child process while the law and the model
+    compile in this one; this process then loads the child's core (its signature is the
+    one the run needs) instead of compiling it a second time."""
+    import json
+    import os
+    import subprocess
+    import sys
+    log = tmp_path / "log.json"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "LTSMC_COMPILE_LOG": str(log)}
+    code = ("from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path\n"
+            "load_scenario(shipped_scenario_path('planar-2-smc')).replace("
+            "{'simulation.duration': 0.01}).run_metrics()\n")
+    subprocess.run([sys.executable, "-c", code], env=env, check=True)
+    what = [r[0] for r in json.loads(log.read_text())]
+    assert any("in a child process" in w for w in what), what
+    assert not any(w.startswith("the engine core") and "child" not in w for w in what), what

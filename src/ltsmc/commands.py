@@ -40,18 +40,20 @@ def cmd_warmup(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from . import warmup as W
-    arms = args.arm or list(W.ARMS)
+    arms = W.check_arms(args.arm)
     t0 = time.perf_counter()
     bar = tqdm(total=2 * len(arms), unit="unit", desc="warmup", file=sys.stderr,
                disable=None)
 
-    def done(arm: str, width: int, seconds: float) -> None:
+    def done(arm: str, width: int, seconds: float, skipped: str) -> None:
         bar.update(1)
-        bar.write(f"{arm}: {width}-lane engine ready ({seconds:.1f} s)", file=sys.stderr)
+        bar.write(f"{arm}: skipped ({skipped})" if skipped else
+                  f"{arm}: {width}-lane engine ready ({seconds:.1f} s)", file=sys.stderr)
 
-    W.warmup(arms, jobs=max(1, int(args.jobs)), progress=done)
+    rows = W.warmup(arms, jobs=max(1, int(args.jobs)), progress=done)
     bar.close()
-    print(f"warmed {len(arms)} arm(s) in {time.perf_counter() - t0:.0f} s; compiled units "
+    warm = sorted({a for a, _, _, why in rows if not why})
+    print(f"warmed {len(warm)} arm(s) in {time.perf_counter() - t0:.0f} s; compiled units "
           f"cached in {W.where()}")
     return 0
 

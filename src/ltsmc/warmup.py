@@ -18,20 +18,26 @@ from typing import Callable
 from . import engine
 from ._kernelcache import cache_base
 
-__all__ = ["ARMS", "warm_arm", "warmup"]
+__all__ = ["ARMS", "check_arms", "warm_arm", "warmup"]
 
 #: the shipped arms and the shipped scenario whose plant and SMC warm each
 ARMS = {"puma560": "paper-smc", "planar-2": "planar-2-smc", "puma560-6": "puma560-6-smc",
         "panda": "panda-smc", "ur5": "ur5-real-quintic"}
 
 
-def warm_arm(arm: str, width: int) -> tuple[str, int, float]:
+def warm_arm(arm: str, width: int) -> tuple[str, int, float, str]:
     """Compile (or load) the core and model-ops units of ``arm`` at ``width`` lanes, and
     SMC's law unit beside them: two samples of its shipped scenario.  Returns ``(arm,
-    width, seconds)``."""
+    width, seconds, why it was skipped or "")``: an arm whose scenario needs a package
+    that is not installed (the UR5's URDF comes with example-robot-data) is skipped with
+    that one line, not raised across the process boundary."""
+    from ._validation import ParameterError
     from .experiments.scenario import load_scenario, shipped_scenario_path
     t0 = time.perf_counter()
-    sc = load_scenario(shipped_scenario_path(ARMS[arm]))
+    try:
+        sc = load_scenario(shipped_scenario_path(ARMS[arm]))
+    except (ParameterError, ImportError) as err:
+        return arm, width, time.perf_counter() - t0, str(err).splitlines()[0]
     batch = 1 if width <= engine.SMALL_BATCH else engine.SMALL_BATCH + 1
     sc = sc.replace({"simulation.duration": 2 * sc.simulation.control_dt,
                      "simulation.batch": batch, "simulation.record": "metrics"})
@@ -39,20 +45,27 @@ def warm_arm(arm: str, width: int) -> tuple[str, int, float]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sc.run_metrics(threads=1, raise_on_failure=False)
-    return arm, width, time.perf_counter() - t0
+    return arm, width, time.perf_counter() - t0, ""
 
 
-def warmup(arms: list[str] | None = None, jobs: int = 2,
-           progress: Callable[[str, int, float], None] | None = None
-           ) -> list[tuple[str, int, float]]:
-    """Warm ``arms`` (default: every shipped arm) at both block widths in ``jobs`` worker
-    processes; ``progress(arm, width, seconds)`` is called as each finishes.  Returns
-    the finished ``(arm, width, seconds)`` in order of completion."""
+def check_arms(arms: list[str] | None) -> list[str]:
+    """``arms`` (None: every shipped arm), each checked against :data:`ARMS`."""
     from ._validation import ParameterError
     arms = list(ARMS) if not arms else list(arms)
     bad = [a for a in arms if a not in ARMS]
     if bad:
         raise ParameterError("--arm", "must be one of " + ", ".join(ARMS), bad[0])
+    return arms
+
+
+def warmup(arms: list[str] | None = None, jobs: int = 2,
+           progress: Callable[[str, int, float, str], None] | None = None
+           ) -> list[tuple[str, int, float, str]]:
+    """Warm ``arms`` (default: every shipped arm) at both block widths in ``jobs`` worker
+    processes; ``progress(arm, width, seconds, skipped)`` is called as each finishes.
+    Returns the finished ``(arm, width, seconds, skipped)`` (:func:`warm_arm`) in order
+    of completion."""
+    arms = check_arms(arms)
     work = [(a, w) for a in arms for w in (engine.LANES, engine.NARROW)]
     done = []
     if jobs <= 1:
