@@ -262,8 +262,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
         kernel, folder = core_for(*key[1:])
         child = None
         if tuple(sig) not in kernel.overloads:
-            # measured on two cores: a first run waits 11 s (3 joints) to 24 s (7 joints)
-            _announce(folder, what, f"about {3 * n + 3} s on two cores")
+            _announce(folder, what, f"about {5 * n} s on two cores")  # 12 s: 3, 36 s: 7
             child = _core_aside(key, folder, sig)
         ops = ops_unit(int(nom_mdh), n, n_ph, nom_fric, int(lanes))
         law = law_unit(law_n, n, int(nom_mdh), n_pa, n_ph, layouts, *sizes, nom_fric,
