@@ -258,7 +258,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
         what = f"the fused kernel of {name or 'the law'} for {n} joints"
         law_addr = ops_addr = plant_addr = 0
     else:
-        key = ("core", n, n_pa, n_ph, int(lanes))
+        key = ("core", n, int(mdh), n_pa, n_ph, float(plant_fric), int(lanes))
         kernel, folder = core_for(*key[1:])
         child = None
         if tuple(sig) not in kernel.overloads:

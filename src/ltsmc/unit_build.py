@@ -32,19 +32,16 @@ _units: dict = {}      # every unit built in this process, by key
 _kernels: dict = {}    # every fused kernel built in this process, by key
 
 
-def core_for(n: int, n_pa: int, n_ph: int, width: int):
-    """The split engine's core (:func:`ltsmc.engine_arm._make_core_loop`) for an arm of
-    ``n`` joints, ``n_pa`` plant and ``n_ph`` nominal parameters and ``width`` lanes:
-    ``(dispatcher, cache folder)``.  The plant's provider and friction are the plant
-    unit's (:func:`plant_unit`), so one core serves both (a plant with and one without
-    friction were two cores)."""
+def core_for(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, width: int):
+    """The split engine's core (:func:`ltsmc.engine_arm._make_core_loop`) for a plant of
+    provider ``mdh``, ``n`` joints, ``n_pa`` plant and ``n_ph`` nominal parameters, plant
+    friction on or off, and ``width`` lanes: ``(dispatcher, cache folder)``."""
     from .engine_arm import _make_core_loop
-    key = ("core", int(n), int(n_pa), int(n_ph), int(width))
+    key = ("core", int(n), int(mdh), int(n_pa), int(n_ph), float(plant_fric), int(width))
     if key in _units:
         return _units[key]
     folder = _unit_folder("core", key)
-    # the provider and friction flag are the plant unit's: unused by the split core
-    loop = _make_core_loop(int(n), 0, int(n_pa), int(n_ph), 0.0, int(width))
+    loop = _make_core_loop(*key[1:])
     loop.__qualname__ = loop.__name__ = "core_" + folder[5:]
     with kernel_cache(folder):
         kernel = numba.njit(nogil=True, error_model="numpy", cache=True)(loop)
