@@ -24,8 +24,7 @@ from ._kernelcache import (LLVM_OPTIONS_LOCK, cache_base, compile_lock, kernel_c
                            source_digest)
 from .controllers import interface as li
 
-__all__ = ["kernel_for", "run_fast", "core_for", "plant_unit", "ops_unit", "law_unit",
-           "COMPILED"]
+__all__ = ["kernel_for", "run_fast", "core_for", "ops_unit", "law_unit", "COMPILED"]
 
 
 
@@ -240,23 +239,22 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     plant_fric = li.friction_flag(mdh, P, n, rest[-1])
     nom_fric = li.friction_flag(nom_mdh, ph, n)
     sizes = (int(G.shape[1]), int(st0.shape[1]), int(DG.shape[2]))
-    # the reference rows and the friction vector are read through their addresses
+    # the reference rows are read through their address: C order, rows of n
     R_, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in rest[:3])
-    fr = np.ascontiguousarray(rest[-1], dtype=np.float64)
-    rest = (R_, RD, RDD) + tuple(rest[3:-1]) + (fr,)
+    rest = (R_, RD, RDD) + tuple(rest[3:])
     # a read-only input (a broadcast view: q0 of a single run) is another numba type, and
     # so another compile of the same kernel: inputs are made writable copies
     call = tuple(np.array(a) if isinstance(a, np.ndarray) and not a.flags.writeable else a
                  for a in (o, G, ph, P, *rest, *margs))
     empty = np.empty((0, 0, 0))
-    sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0, 0, 0, 0))
+    sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0, 0, 0))
     what = f"the engine core for {n} joints (once for every law)"
     if fused:
         kernel, folder = kernel_for(law_n, (n, int(mdh), int(nom_mdh), n_pa, n_ph, *sizes,
                                             plant_fric, nom_fric, bool(tanh), int(lanes)),
                                     layouts)
         what = f"the fused kernel of {name or 'the law'} for {n} joints"
-        law_addr = ops_addr = plant_addr = 0
+        law_addr = ops_addr = 0
     else:
         key = ("core", n, int(mdh), n_pa, n_ph, float(plant_fric), int(lanes))
         kernel, folder = core_for(*key[1:])
@@ -267,10 +265,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
         ops = ops_unit(int(nom_mdh), n, n_ph, nom_fric, int(lanes))
         law = law_unit(law_n, n, int(nom_mdh), n_pa, n_ph, layouts, *sizes, nom_fric,
                        bool(tanh), int(lanes), name=name)
-        plant = plant_unit(n, int(mdh), n_pa, n_ph, float(plant_fric), int(fr.size),
-                           int(lanes))
         law_addr, ops_addr = int(law.address), int(ops.address)
-        plant_addr = int(plant.address)
         if child is not None:
             t0 = time.perf_counter()
             child.wait()            # then the core loads from the cache (or, if the child
@@ -288,7 +283,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
 
     def one(lo: int, hi: int) -> None:
         tauf = np.empty((n_samples, n, hi - lo)) if keep_tau else empty
-        kernel(*call, tauf, lo, lo, hi, law_addr, ops_addr, plant_addr)
+        kernel(*call, tauf, lo, lo, hi, law_addr, ops_addr)
         if on_done is not None:
             on_done(lo, hi, tauf)
 
@@ -298,4 +293,4 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
 
 # the builders (their module imports this one's helpers above)
 from .unit_build import (_kernels, _units, core_for, kernel_for,  # noqa: E402,F401
-                         law_unit, ops_unit, plant_unit)
+                         law_unit, ops_unit)

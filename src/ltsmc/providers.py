@@ -14,11 +14,11 @@ from __future__ import annotations
 
 from numba.extending import register_jitable
 
-from . import engine, units
+from . import engine
 from .arms import _rbd as R
 from .controllers.interface import EXPLICIT
 
-__all__ = ["_rk4", "_rk4_explicit", "_rk4_rigid", "_rk4_unit"]
+__all__ = ["_rk4", "_rk4_explicit", "_rk4_rigid"]
 
 
 @register_jitable(error_model="numpy")
@@ -31,7 +31,7 @@ def _explicit_rows(P, Y1, Y2, W0, W1, W2, U0, U1, U2, A0, A1, A2, lanes):
 
 
 @register_jitable(error_model="numpy")
-def _plant_explicit(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf, ctx=0):
+def _plant_explicit(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
     """The explicit PUMA plant's forward dynamics on ``lanes`` with the joint friction
     ``fr`` (``ltsmc.friction``); ``pf`` 0.0 leaves the friction out (exactly: the plant
     has none).  The friction is formed in ``Z`` in a loop of its own (its ``tanh`` is a
@@ -47,14 +47,14 @@ def _plant_explicit(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf, ctx=0):
 
 
 @register_jitable(error_model="numpy")
-def _plant_rigid(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf, ctx=0):
+def _plant_rigid(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
     """An arm's forward dynamics on ``lanes`` (RNEA + CRBA + Cholesky, its friction in
     its parameters, left out when ``pf`` is 0.0)."""
     R.forward_dynamics(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, pf)
 
 
 @register_jitable(error_model="numpy")
-def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf, ctx=0):
+def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
     """Plant forward dynamics by provider: the explicit PUMA for ``mdh = EXPLICIT``, else
     the arm's (the numpy path; a kernel is built around one provider's RK4)."""
     if mdh == EXPLICIT:
@@ -66,10 +66,9 @@ def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf, ctx=0):
 def _make_rk4(plant, name: str):
     """The RK4 step around one ``plant`` function, named ``name`` (a module attribute:
     the kernels' disk cache pickles it by name)."""
-    def rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, lanes, fr, pf, ctx=0):
+    def rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, lanes, fr, pf):
         """``substeps`` classical RK4 steps of the plant on ``lanes`` with the torque ``u``
-        held; ``K`` (8 + 2, n, lanes) is scratch: k1..k4 of q and qd, the stage state;
-        ``ctx`` is handed to the plant (the split engine's plant unit, :data:`_rk4_unit`).
+        held; ``K`` (8 + 2, n, lanes) is scratch: k1..k4 of q and qd, the stage state.
 
         The four stages of all substeps are one loop with a run-time trip count around one
         call of the dynamics, so that the compiler inlines it once (not four times: the
@@ -87,7 +86,7 @@ def _make_rk4(plant, name: str):
                     for c in lanes:
                         K[8, i, c] = q[i, c] + f * K[stage - 1, i, c]
                         K[9, i, c] = qd[i, c] + f * K[4 + stage - 1, i, c]
-            plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, lanes, fr, pf, ctx)
+            plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, lanes, fr, pf)
             for i in range(n):
                 for c in lanes:
                     K[stage, i, c] = K[9, i, c]
@@ -103,21 +102,7 @@ def _make_rk4(plant, name: str):
     return register_jitable(error_model="numpy")(rk4)
 
 
-@register_jitable(error_model="numpy")
-def _plant_unit(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf, ctx):
-    """The plant of the split engine's core: its plant unit (:mod:`ltsmc.units`), at the
-    address ``ctx[0]``, computes the forward dynamics on the block buffer at ``ctx[1]``
-    (the stage state in ``K[8], K[9]``, the friction vector at ``ctx[2]``) into the rows
-    ``ctx[3]``, copied into ``out`` (exact)."""
-    units.call_void(ctx[0], (ctx[1], ctx[2]))
-    po = ctx[3]
-    for i in range(n):
-        for c in lanes:
-            out[i, c] = po[i, c]
-
-
 #: RK4 of the plant: by provider in numpy (``_rk4``), one provider per kernel
 _rk4 = _make_rk4(_plant, "_rk4")
-_rk4_unit = _make_rk4(_plant_unit, "_rk4_unit")
 _rk4_explicit = _make_rk4(_plant_explicit, "_rk4_explicit")
 _rk4_rigid = _make_rk4(_plant_rigid, "_rk4_rigid")

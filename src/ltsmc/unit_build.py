@@ -2,8 +2,6 @@
 
 * :func:`core_for`: the core, a cached ``njit`` dispatcher per plant provider, arm shape,
   plant friction and block width;
-* :func:`plant_unit`: the plant's forward dynamics the core's RK4 calls, a cached
-  ``cfunc``;
 * :func:`ops_unit`: the controller model's operations, a cached ``cfunc``;
 * :func:`law_unit`: one law, a cached ``cfunc`` the core calls once per sample;
 * :func:`kernel_for`: the *fused* kernel of one law: the same core loop calling the same
@@ -26,7 +24,7 @@ from .kernels import (_anon, _build_cfunc, _law_source_key, _unit_folder, kernel
 # This module's functions are compiled (numba.njit, cfunc): its text names njit so that
 # the kernels' cache key (_kernelcache.source_digest) covers it.
 
-__all__ = ["core_for", "plant_unit", "ops_unit", "law_unit", "kernel_for"]
+__all__ = ["core_for", "ops_unit", "law_unit", "kernel_for"]
 
 _units: dict = {}      # every unit built in this process, by key
 _kernels: dict = {}    # every fused kernel built in this process, by key
@@ -83,43 +81,6 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
     ops_fn.__qualname__ = ops_fn.__name__ = "ops_" + folder[4:]
     unit = _build_cfunc(ops_fn, units.OPS_SIG, folder,
                         f"the model of {n} joints (once for every law)", "5-15 s")
-    _units[key] = unit
-    return unit
-
-
-def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: int,
-               width: int):
-    """The plant unit of the split engine's core: the plant's forward dynamics (the
-    explicit PUMA's or an arm's RNEA + CRBA + Cholesky, ``plant_fric`` 0.0: no friction)
-    on the block buffer's rows (the RK4 stage state ``K[8], K[9]``, the torque ``u``, into
-    the rows at ``core_layout(...).o_po``), a cfunc :data:`units.PLANT_SIG` ``(ws,
-    friction)`` the core's RK4 calls in each stage (``providers._plant_unit``).  Compiled
-    beside the core's own loop (most of a rigid-body core's compile was the plant's)."""
-    from . import providers
-    key = ("plant", int(n), int(mdh), int(n_pa), int(n_ph), float(plant_fric), int(n_fr),
-           int(width))
-    if key in _units:
-        return _units[key]
-    folder = _unit_folder("plant", key)
-    lay = units.core_layout(n, n_pa, n_ph)
-    n_c, mdh_c, pf_c, nfr, LW, rows = int(n), int(mdh), float(plant_fric), int(n_fr), \
-        int(width), lay.rows
-    o_k, o_pw, o_pa, o_po = lay.o_k, lay.o_pw, lay.o_pa, lay.o_po
-    plant = providers._plant_explicit if mdh_c == li.EXPLICIT else providers._plant_rigid
-
-    def plant_fn(ws, pfr):
-        W = numba.carray(units.as_ptr(ws), (rows, LW))
-        K = W[o_k:o_k + 10 * n_c].reshape((10, n_c, LW))
-        o_m = o_pw + NW * n_c
-        plant(W[o_pa:o_pa + n_pa], mdh_c, n_c, K[8], K[9], W[6 * n_c:7 * n_c],
-              W[o_po:o_po + n_c], W[o_m + n_c * n_c:o_pa],
-              W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)),
-              W[o_pw:o_m].reshape((NW, n_c, LW)), range(LW),
-              numba.carray(units.as_ptr(pfr), (nfr,)), pf_c, 0)
-
-    plant_fn.__qualname__ = plant_fn.__name__ = "plant_" + folder[6:]
-    unit = _build_cfunc(plant_fn, units.PLANT_SIG, folder,
-                        f"the plant of {n} joints (once for every law)", f"about {3 * n} s")
     _units[key] = unit
     return unit
 

@@ -43,7 +43,7 @@ from numba.extending import intrinsic, register_jitable
 from .arms._rbd import NW
 
 __all__ = ["as_ptr", "addr_of", "call_void", "SplitModel", "CoreLayout",
-           "OP_TORQUE", "OP_MASS", "LAW_SIG", "OPS_SIG", "PLANT_SIG"]
+           "OP_TORQUE", "OP_MASS", "LAW_SIG", "OPS_SIG"]
 
 JIT = dict(error_model="numpy")
 
@@ -53,14 +53,12 @@ JIT = dict(error_model="numpy")
 #: the model ops (the ``op`` argument of the ops unit)
 OP_TORQUE, OP_MASS = 0, 1
 
-#: the C signatures: a law ``(ws, r, rd, rdd, dt, o0..o4, diagnose, ops)``, the ops
-#: unit ``(region, op, accel_units)`` and the plant unit ``(ws, friction)``; pointers
-#: travel as int64
+#: the C signatures: a law ``(ws, r, rd, rdd, dt, o0..o4, diagnose, ops)`` and the ops
+#: unit ``(region, op, accel_units)``; pointers travel as int64
 LAW_SIG = types.void(types.int64, types.int64, types.int64, types.int64, types.float64,
                      types.int64, types.int64, types.int64, types.int64, types.int64,
                      types.int64, types.int64)
 OPS_SIG = types.void(types.int64, types.int64, types.int64)
-PLANT_SIG = types.void(types.int64, types.int64)
 
 
 @intrinsic
@@ -125,9 +123,8 @@ class CoreLayout(NamedTuple):
     """Row offsets of the block buffer (all compile-time constants of the units).
 
     Rows ``0..8n``: q, qd, qm, qdm, tau, ta, u, tc; then the ops unit's region (``o_mo``,
-    :func:`ops_rows`), the RK4 stages, the plant's work rows, the plant's parameters, the
-    plant unit's output (``o_po``, n rows); the law's rows start at ``rows`` (gains,
-    state, new state, diagnostics)."""
+    :func:`ops_rows`), the RK4 stages, the plant's work rows, the plant's parameters; the
+    law's rows start at ``rows`` (gains, state, new state, diagnostics)."""
 
     n: int
     n_pa: int
@@ -136,7 +133,6 @@ class CoreLayout(NamedTuple):
     o_k: int
     o_pw: int
     o_pa: int
-    o_po: int
     rows: int
 
 
@@ -163,8 +159,7 @@ def core_layout(n: int, n_pa: int, n_ph: int) -> CoreLayout:
     o_k = o_mo + ops_rows(n, n_ph)[-1]
     o_pw = o_k + 10 * n
     o_pa = o_pw + NW * n + n * n + n
-    o_po = o_pa + n_pa
-    return CoreLayout(n, n_pa, n_ph, o_mo, o_k, o_pw, o_pa, o_po, o_po + n)
+    return CoreLayout(n, n_pa, n_ph, o_mo, o_k, o_pw, o_pa, o_pa + n_pa)
 
 
 @register_jitable(**JIT)
