@@ -8,7 +8,7 @@
   law body directly instead of through an address, with the model's formulas inlined
   (``engine_name = "fused"``; a kernel per law, compiled as before the split).
 
-Compiling, caching and running are :mod:`ltsmc.kernels`'.
+Compiling and caching are :mod:`ltsmc._compiling`'s, running :mod:`ltsmc.kernels`'.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from numba.extending import register_jitable
 from . import engine, units
 from .arms._rbd import NW
 from .controllers import interface as li
-from .kernels import (_anon, _build_cfunc, _law_source_key, _unit_folder, kernel_cache)
+from ._compiling import _anon, _build_cfunc, _law_source_key, _unit_folder, kernel_cache
 
 # This module's functions are compiled (numba.njit, cfunc): its text names njit so that
 # the kernels' cache key (_kernelcache.source_digest) covers it.
