@@ -27,6 +27,19 @@ def test_a_second_law_on_the_same_arm_builds_only_a_law_unit():
     assert {"ltsmc_law_n", "super_twisting_law_n"} <= laws
 
 
+def test_one_core_serves_a_plant_with_and_without_friction():
+    """The plant's provider and friction are its plant unit's, not the core's: the PUMA
+    with Corke's joint friction, after the PUMA without, adds a plant unit (and the law's
+    own unit) but no core; the friction reaches the runs (the errors differ)."""
+    smc = _short("paper-smc", **{"reference.time": 0.0})
+    plain = smc.run(record_every=1)
+    before = set(kernels._units)
+    rough = smc.replace({"robot.friction.preset": "corke"}).run(record_every=1)
+    added = {k[0] for k in set(kernels._units) - before}
+    assert "plant" in added and "core" not in added, added
+    assert not np.array_equal(plain.q, rough.q)
+
+
 def test_a_batch_of_at_most_32_runs_runs_in_16_lane_blocks_with_the_same_bits():
     """Small batches run in narrow blocks (a block computes all its lanes); the runs are
     the same to the bit as in 64-lane blocks."""

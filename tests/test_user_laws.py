@@ -151,6 +151,7 @@ def test_own_law_with_drawn_plants_keeps_each_run_its_plant_across_metric_chunks
 from numba.extending import register_jitable  # noqa: E402
 
 from ltsmc.controllers import interface as law  # noqa: E402
+from ltsmc.controllers import sliding  # noqa: E402
 
 
 @register_jitable(error_model="numpy")
@@ -191,8 +192,8 @@ def test_a_user_law_reaching_tanh_gets_tanh_in_the_compiled_engine():
 
 
 def _old_form_integral_smc(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-    """The example's law in the older per-lane form (positional, gains by offset)."""
-    from ltsmc.controllers import sliding
+    """The example's law in the older per-lane form (positional, gains by offset; numba
+    compiles no import statement, so ``sliding`` is the module's global)."""
     n = nm[1]
     A, RB, S = nm[4], nm[5], nm[6]
     for i in range(n):

@@ -115,7 +115,7 @@ def compile_lock(folder: str):
 
 CACHE_KEEP_DAYS = 30.0
 _CACHE_PREFIXES = ("numba-", "arms-", "arm-loop-", "user-law-", "bench-", "core-", "ops-",
-                   "law-")
+                   "law-", "plant-")
 
 
 def prune_kernel_caches(base: str | None = None, keep_days: float = CACHE_KEEP_DAYS

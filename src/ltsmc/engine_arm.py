@@ -114,14 +114,26 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
     o_x, o_mo, o_k, o_pw, o_pa, rows = 0, lay.o_mo, lay.o_k, lay.o_pw, lay.o_pa, lay.rows
     o_pn = o_mo + mo[0]
     LW = int(width)
-    rk4 = _rk4_explicit if mdh == EXPLICIT else _rk4_rigid
+    # the split core calls its plant unit (an address, ``plant``) once per sample for the
+    # whole RK4 step, so that the plant's dynamics compile beside the core; the fused
+    # kernel inlines them
+    if law_body is None:
+        def advance(plant, ws, fra, pa, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr):
+            units.call_void(plant, (ws, fra, h, substeps))
+    else:
+        rk4 = _rk4_explicit if mdh == EXPLICIT else _rk4_rigid
+
+        def advance(plant, ws, fra, pa, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr):
+            rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
+    advance.__qualname__ = advance.__name__ = f"advance_{name}"
+    advance = register_jitable(error_model="numpy")(advance)
 
     def core_loop(o, G, ph, P, R_, RD, RDD, noise, meas, ratio, dt,
                   substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
                   act_mode, act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step,
                   sens_fa, delay, TAUC, fr, mk, my0, mdy, k_last,
                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, lo, hi, law,
-                  ops):
+                  ops, plant):
         """Runs ``lo..hi-1`` in blocks: simulate, record every ``rec_every`` samples (0:
         nothing), accumulate the metrics (``metrics_loop``) into ``FACC, IACC``, and,
         when ``TAUF`` is not empty, keep the full-rate applied torque of runs
@@ -159,6 +171,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         Wp = WS[o_pw:o_pw + NW * n].reshape((NW, n, LW))
         Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
         Zp = WS[o_pw + NW * n + n * n:o_pa]
+        fra = units.addr_of(fr)
         g = WSall[o_g:o_g + n_g]
         st = WSall[o_st:o_st + ns]
         sn = WSall[o_sn:o_sn + ns]
@@ -251,7 +264,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                 for i in range(n):
                     for l in lanes:
                         u[i, l] = ta[i, l] + noise[b0 + min(l, nl - 1), kd, i]
-                rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
+                advance(plant, ws, fra, pa, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr)
                 n_alive -= engine.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
                 if n_alive == 0:
                     break

@@ -2,6 +2,8 @@
 
 * :func:`core_for`: the core, a cached ``njit`` dispatcher per plant provider, arm shape,
   plant friction and block width;
+* :func:`plant_unit`: the plant's forward dynamics the core's RK4 calls, a cached
+  ``cfunc``;
 * :func:`ops_unit`: the controller model's operations, a cached ``cfunc``;
 * :func:`law_unit`: one law, a cached ``cfunc`` the core calls once per sample;
 * :func:`kernel_for`: the *fused* kernel of one law: the same core loop calling the same
@@ -24,22 +26,25 @@ from ._compiling import _anon, _build_cfunc, _law_source_key, _unit_folder, kern
 # This module's functions are compiled (numba.njit, cfunc): its text names njit so that
 # the kernels' cache key (_kernelcache.source_digest) covers it.
 
-__all__ = ["core_for", "ops_unit", "law_unit", "kernel_for"]
+__all__ = ["core_for", "plant_unit", "ops_unit", "law_unit", "kernel_for"]
 
 _units: dict = {}      # every unit built in this process, by key
 _kernels: dict = {}    # every fused kernel built in this process, by key
 
 
-def core_for(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, width: int):
-    """The split engine's core (:func:`ltsmc.engine_arm._make_core_loop`) for a plant of
-    provider ``mdh``, ``n`` joints, ``n_pa`` plant and ``n_ph`` nominal parameters, plant
-    friction on or off, and ``width`` lanes: ``(dispatcher, cache folder)``."""
+def core_for(n: int, n_pa: int, n_ph: int, width: int):
+    """The split engine's core (:func:`ltsmc.engine_arm._make_core_loop`) for an arm of
+    ``n`` joints, ``n_pa`` plant and ``n_ph`` nominal parameters and ``width`` lanes:
+    ``(dispatcher, cache folder)``.  The plant's provider and friction are the plant
+    unit's (:func:`plant_unit`), so one core serves both (a plant with and one without
+    friction were two cores)."""
     from .engine_arm import _make_core_loop
-    key = ("core", int(n), int(mdh), int(n_pa), int(n_ph), float(plant_fric), int(width))
+    key = ("core", int(n), int(n_pa), int(n_ph), int(width))
     if key in _units:
         return _units[key]
     folder = _unit_folder("core", key)
-    loop = _make_core_loop(*key[1:])
+    # the provider and friction flag are the plant unit's: unused by the split core
+    loop = _make_core_loop(int(n), 0, int(n_pa), int(n_ph), 0.0, int(width))
     loop.__qualname__ = loop.__name__ = "core_" + folder[5:]
     with kernel_cache(folder):
         kernel = numba.njit(nogil=True, error_model="numpy", cache=True)(loop)
@@ -81,6 +86,43 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
     ops_fn.__qualname__ = ops_fn.__name__ = "ops_" + folder[4:]
     unit = _build_cfunc(ops_fn, units.OPS_SIG, folder,
                         f"the model of {n} joints (once for every law)", "5-15 s")
+    _units[key] = unit
+    return unit
+
+
+def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: int,
+               width: int):
+    """The plant unit of the split engine's core: ``substeps`` RK4 steps of the plant (the
+    explicit PUMA's forward dynamics or an arm's RNEA + CRBA + Cholesky; ``plant_fric``
+    0.0: no friction) on the block buffer's rows (q, qd advanced in place under the torque
+    ``u``, the stages and work rows of :func:`units.core_layout`), a cfunc
+    :data:`units.PLANT_SIG` ``(ws, friction, h, substeps)`` the core calls once per
+    sample.  Compiled beside the core's own loop (most of a rigid-body core's compile was
+    the plant's).  The same RK4 as the fused kernel's (``providers``): the same bits."""
+    from . import providers
+    key = ("plant", int(n), int(mdh), int(n_pa), int(n_ph), float(plant_fric), int(n_fr),
+           int(width))
+    if key in _units:
+        return _units[key]
+    folder = _unit_folder("plant", key)
+    lay = units.core_layout(n, n_pa, n_ph)
+    n_c, mdh_c, pf_c, nfr, LW, rows = int(n), int(mdh), float(plant_fric), int(n_fr), \
+        int(width), lay.rows
+    o_k, o_pw, o_pa = lay.o_k, lay.o_pw, lay.o_pa
+    o_m = o_pw + NW * n_c
+    rk4 = providers._rk4_explicit if mdh_c == li.EXPLICIT else providers._rk4_rigid
+
+    def plant_fn(ws, pfr, h, substeps):
+        W = numba.carray(units.as_ptr(ws), (rows, LW))
+        rk4(W[o_pa:o_pa + n_pa], mdh_c, n_c, W[0:n_c], W[n_c:2 * n_c],
+            W[6 * n_c:7 * n_c], h, substeps, W[o_k:o_k + 10 * n_c].reshape((10, n_c, LW)),
+            W[o_pw:o_m].reshape((NW, n_c, LW)),
+            W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
+            range(LW), numba.carray(units.as_ptr(pfr), (nfr,)), pf_c)
+
+    plant_fn.__qualname__ = plant_fn.__name__ = "plant_" + folder[6:]
+    unit = _build_cfunc(plant_fn, units.PLANT_SIG, folder,
+                        f"the plant of {n} joints (once for every law)", f"about {3 * n} s")
     _units[key] = unit
     return unit
 

@@ -43,7 +43,7 @@ from numba.extending import intrinsic, register_jitable
 from .arms._rbd import NW
 
 __all__ = ["as_ptr", "addr_of", "call_void", "SplitModel", "CoreLayout",
-           "OP_TORQUE", "OP_MASS", "LAW_SIG", "OPS_SIG"]
+           "OP_TORQUE", "OP_MASS", "LAW_SIG", "OPS_SIG", "PLANT_SIG"]
 
 JIT = dict(error_model="numpy")
 
@@ -53,12 +53,14 @@ JIT = dict(error_model="numpy")
 #: the model ops (the ``op`` argument of the ops unit)
 OP_TORQUE, OP_MASS = 0, 1
 
-#: the C signatures: a law ``(ws, r, rd, rdd, dt, o0..o4, diagnose, ops)`` and the ops
-#: unit ``(region, op, accel_units)``; pointers travel as int64
+#: the C signatures: a law ``(ws, r, rd, rdd, dt, o0..o4, diagnose, ops)``, the ops
+#: unit ``(region, op, accel_units)`` and the plant unit ``(ws, friction, h,
+#: substeps)``; pointers travel as int64
 LAW_SIG = types.void(types.int64, types.int64, types.int64, types.int64, types.float64,
                      types.int64, types.int64, types.int64, types.int64, types.int64,
                      types.int64, types.int64)
 OPS_SIG = types.void(types.int64, types.int64, types.int64)
+PLANT_SIG = types.void(types.int64, types.int64, types.float64, types.int64)
 
 
 @intrinsic

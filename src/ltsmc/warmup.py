@@ -1,8 +1,8 @@
 """``ltsmc warmup``: compile the engine's law-independent units for the shipped arms.
 
-The split engine (:mod:`ltsmc.units`) compiles, once per machine, a *core* per plant
-provider, arm shape and block width and a *model-ops* unit per nominal model; each law then
-compiles alone in seconds.  ``warmup`` builds those units ahead of time, for every shipped
+The split engine (:mod:`ltsmc.units`) compiles, once per machine, a *core* per arm shape
+and block width, a *plant* unit per plant provider (with or without friction) and a
+*model-ops* unit per nominal model; each law then compiles alone in seconds.  ``warmup`` builds those units ahead of time, for every shipped
 arm (or the ones named) and both block widths the engine chooses (16 lanes for a batch of
 at most 32 runs, 64 beyond), by running each arm's shipped SMC scenario for two samples:
 the same call, and so the same compiled signature, as a real run.  The arms compile side
@@ -26,8 +26,8 @@ ARMS = {"puma560": "paper-smc", "planar-2": "planar-2-smc", "puma560-6": "puma56
 
 
 def warm_arm(arm: str, width: int) -> tuple[str, int, float, str]:
-    """Compile (or load) the core and model-ops units of ``arm`` at ``width`` lanes, and
-    SMC's law unit beside them: two samples of its shipped scenario.  Returns ``(arm,
+    """Compile (or load) the core, plant and model-ops units of ``arm`` at ``width``
+    lanes, and SMC's law unit beside them: two samples of its shipped scenario.  Returns ``(arm,
     width, seconds, why it was skipped or "")``: an arm whose scenario needs a package
     that is not installed (the UR5's URDF comes with example-robot-data) is skipped with
     that one line, not raised across the process boundary."""
