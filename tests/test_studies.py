@@ -374,3 +374,82 @@ def test_a_study_compares_your_own_law_with_a_shipped_one_on_two_workers(tmp_pat
     assert rep["runs_stored"] == 8 and {r[4] for r in _results(tmp_path / "out")} == {"ok"}
     md = (tmp_path / "out" / "summary.md").read_text()
     assert "## Paired comparison: IntegralSMC − SMC on the same seeds" in md
+
+
+def test_a_grid_of_whole_controller_tables_naming_your_law_runs_on_two_workers(tmp_path):
+    """A grid whose values are whole ``controller`` tables (the form a scenario uses)
+    naming a law beside the study file: the spawned workers import it (its type is
+    resolved to its file as the base's is), so every run is stored."""
+    import shutil
+    ex_dir = Path(__file__).resolve().parents[1] / "examples" / "own_law"
+    shutil.copy(ex_dir / "integral_smc.py", tmp_path)
+    (tmp_path / "study.toml").write_text(
+        'name = "own-vs-smc-tables"\nbase = "paper-smc-noise"\nseeds = 2\nchunk = 2\n'
+        '[set]\n"simulation.duration" = 0.2\n[grid]\ncontroller = [{ type = "smc" }, '
+        '{ type = "integral_smc:IntegralSMC", ki = 2.0 }]\n')
+    rep = run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True)
+    assert rep["runs_stored"] == 4 and {r[4] for r in _results(tmp_path / "out")} == {"ok"}
+
+
+BAD_LAW = '''
+from dataclasses import dataclass
+
+from ltsmc.controllers import SMC
+
+
+def _law_numba_cannot_compile(c, g, m, d, lanes):
+    open("nowhere")
+
+
+@dataclass(frozen=True)
+class Uncompilable(SMC):
+    law_n = staticmethod(_law_numba_cannot_compile)
+'''
+
+
+def test_an_error_raised_in_a_worker_reaches_the_user_as_its_own_message(tmp_path):
+    """A law the compiled engine cannot build raises NotCompiledError in the worker
+    process that runs it: the parent stores and reports that error's own message (before:
+    it could not be unpickled, and the pool said only BrokenProcessPool), and does not
+    retry it (the same input fails again)."""
+    (tmp_path / "bad_law.py").write_text(BAD_LAW)
+    (tmp_path / "study.toml").write_text(
+        'name = "bad"\nbase = "paper-smc"\nseeds = 2\nchunk = 2\n[set]\n'
+        '"simulation.duration" = 0.1\n[grid]\n"controller.type" = ["bad_law:Uncompilable"]\n')
+    logged = []
+    from ltsmc.studies.execute import execute
+    from ltsmc.studies.spec import load_study
+    from ltsmc.studies.store import Store
+    study = load_study(tmp_path / "study.toml")
+    store = Store(tmp_path / "s.sqlite")
+    rep = execute(study, store, workers=2, quiet=True, log=logged.append)
+    assert rep["failed_runs"] == 2 and rep["retried"] == 0
+    assert len(logged) == 1 and "NotCompiledError: engine:" in logged[0], logged
+    assert "could not be compiled by numba" in logged[0]
+    assert "BrokenProcessPool" not in logged[0]
+
+
+class Odd(Exception):
+    """Pickles, but does not unpickle: its ``__init__`` takes two arguments."""
+
+    def __init__(self, a, b):
+        super().__init__(f"{a}/{b}")
+
+
+def test_an_exception_that_cannot_cross_processes_is_sent_as_its_type_and_message():
+    """An exception whose ``__init__`` takes other arguments than its message cannot be
+    rebuilt by the parent; a worker sends it as a RuntimeError naming its type and
+    message instead.  ltsmc's own errors cross as themselves, with their fields."""
+    import pickle
+
+    from ltsmc._validation import ParameterError
+    from ltsmc.studies.execute import _portable
+
+    with pytest.raises(TypeError):         # what the parent met before
+        pickle.loads(pickle.dumps(Odd(1, 2)))
+    sent = _portable(Odd(1, 2))
+    assert type(sent) is RuntimeError and str(sent) == "Odd: 1/2"
+    bad_k = ParameterError("controller.K", "must be > 0", -1)
+    err = pickle.loads(pickle.dumps(_portable(bad_k)))
+    assert (type(err), err.key, err.problem, err.value) == (ParameterError, "controller.K",
+                                                           "must be > 0", -1)

@@ -43,10 +43,26 @@ class ParameterError(ValueError):
         got = f" (got {_fmt(self.value)})" if self.show_value else ""
         return f"{self.key}: {self.problem}{got}"
 
+    def __reduce__(self):
+        # pickled as its fields, not its message: an error raised in a study's worker
+        # process reaches the parent as itself (rebuilt from the message alone, unpickling
+        # failed, and the pool reported only BrokenProcessPool)
+        return rebuild_error, (type(self), self.args, dict(vars(self)))
+
     def prefixed(self, prefix: str) -> "ParameterError":
         """The same error with ``prefix.`` in front of the key."""
         key = f"{prefix}.{self.key}" if prefix else self.key
         return ParameterError(key, self.problem, self.value, show_value=self.show_value)
+
+
+def rebuild_error(cls: type, args: tuple, state: dict) -> BaseException:
+    """An exception of ``cls`` with ``args`` and attributes ``state``, without calling its
+    ``__init__`` (the unpickling half of ``__reduce__`` of ltsmc's errors, whose
+    ``__init__`` takes other arguments than their message)."""
+    err = cls.__new__(cls)
+    err.args = args
+    err.__dict__.update(state)
+    return err
 
 
 def _fmt(value: Any) -> str:

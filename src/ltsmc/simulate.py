@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any, Literal, Sequence
 
 import numpy as np
 
-from ._validation import ParameterError, positive_int
+from ._validation import ParameterError, positive_int, rebuild_error
 from .actuators import Actuator
 from .sensors import Sensor
 from .controllers.base import Controller
@@ -36,6 +36,10 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, failed_runs: list[int] | None = None) -> None:
         super().__init__(message)
         self.failed_runs = failed_runs or []
+
+    def __reduce__(self):
+        # across processes with its failed runs (see ParameterError.__reduce__)
+        return rebuild_error, (type(self), self.args, dict(vars(self)))
 
 
 def _plant_kind(controller, plant):
@@ -219,6 +223,7 @@ def simulate_metrics(
     gains: np.ndarray | None = None,
     sensor: "Sensor | None" = None,
     name: str | None = None,
+    lanes: int | None = None,
 ) -> "StepMetrics":
     """Like :func:`simulate`, but keep only the metrics (no trajectory is materialised).
 
@@ -228,7 +233,9 @@ def simulate_metrics(
     NaN and ``StepMetrics.failed`` says which runs failed, when and on which joint.
     ``gains`` ``(B, n_gains)``: one gains vector per run (the controller's layout and
     options; e.g. a generation of tuning candidates x seeds as one batch).  ``name``
-    names the runs in warnings (a scenario's name).
+    names the runs in warnings (a scenario's name).  ``lanes``: as :func:`simulate` (a
+    caller whose batches are both large and small, a tuning, keeps one width so that
+    one set of units serves all).
     """
     from .simulate_arm import simulate_arm
     _, (m, fail) = simulate_arm(
@@ -237,7 +244,7 @@ def simulate_metrics(
         runs=runs, uncertainty=uncertainty, record_every=1, engine_name=engine_name,
         q_max=q_max, qd_max=qd_max, info=None if name is None else {"scenario_name": name},
         threads=threads, measurement=measurement, want_metrics=True, trajectory_wanted=False,
-        gains=gains, actuator=actuator, friction=friction, sensor=sensor)
+        gains=gains, actuator=actuator, friction=friction, sensor=sensor, lanes=lanes)
     if raise_on_failure:
         runs_arr = np.asarray(list(runs) if runs is not None else range(batch))
         _raise_failures(fail, runs_arr, control_dt, q_max, qd_max)

@@ -93,8 +93,10 @@ class Scenario:
             sensor=self.sensor, spectra=spectra, lanes=lanes)
 
     def run_metrics(self, runs: list[int] | None = None, engine_name: str = "fast",
-                    threads: int | None = None, raise_on_failure: bool = True) -> StepMetrics:
-        """The metrics of this scenario's runs, without materialising trajectories."""
+                    threads: int | None = None, raise_on_failure: bool = True,
+                    lanes: int | None = None) -> StepMetrics:
+        """The metrics of this scenario's runs, without materialising trajectories
+        (``lanes``: as :func:`ltsmc.simulate`)."""
         s = self.simulation
         return simulate_metrics(
             self.controller, self.reference, self.disturbance, self.plant,
@@ -102,7 +104,8 @@ class Scenario:
             batch=s.batch, seed=s.seed, runs=runs, uncertainty=self.uncertainty,
             engine_name=engine_name,  # type: ignore[arg-type]
             threads=threads, measurement=self.measurement, raise_on_failure=raise_on_failure,
-            actuator=self.actuator, friction=self.friction, sensor=self.sensor, name=self.name)
+            actuator=self.actuator, friction=self.friction, sensor=self.sensor, name=self.name,
+            lanes=lanes)
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.resolved)

@@ -24,7 +24,7 @@ from ..run_inputs import failure_message
 from .spec import Study, parse_study
 from .store import Store
 
-__all__ = ["run_task", "execute", "StudyReport"]
+__all__ = ["run_task", "pool_task", "execute", "StudyReport"]
 
 RETRIES = 2
 _CACHE: dict[str, Study] = {}
@@ -80,6 +80,36 @@ def run_task(table: dict, cell: int, runs: list[int], threads: int | None = 1
     return _rows(study, cell, runs, m, status, errors, time.perf_counter() - t0)
 
 
+def _portable(err: BaseException) -> BaseException:
+    """``err`` if it survives pickling (it crosses back from a worker process as itself),
+    else a RuntimeError carrying its type and message: an exception the parent cannot
+    rebuild (an ``__init__`` taking other arguments than its message) breaks the whole
+    pool, and the user then sees only ``BrokenProcessPool``."""
+    import pickle
+    try:
+        pickle.loads(pickle.dumps(err))
+        return err
+    except Exception:  # noqa: BLE001 - any failure to round-trip
+        return RuntimeError(f"{type(err).__name__}: {err}")
+
+
+def pool_task(table: dict, cell: int, runs: list[int], threads: int | None = 1
+              ) -> list[dict[str, Any]]:
+    """:func:`run_task` in a worker process: an exception reaches the parent as itself
+    (:func:`_portable`)."""
+    try:
+        return run_task(table, cell, runs, threads)
+    except Exception as err:  # noqa: BLE001 - re-raised, portable
+        raise _portable(err) from None
+
+
+def _retry(err: BaseException) -> bool:
+    """Whether a failed task is worth another attempt: not when the study's own input is
+    wrong (a ParameterError is raised again on every attempt)."""
+    from .._validation import ParameterError
+    return not isinstance(err, ParameterError)
+
+
 class StudyReport(dict):
     """Counts of what an execution did: tasks run, skipped, retried, failed."""
 
@@ -112,10 +142,12 @@ def execute(study: Study, store: Store, workers: int = 1, scheduler: str | None 
 
     def give_up(cell: int, runs: list[int], err: BaseException) -> None:
         msg = f"{type(err).__name__}: {err}"
+        why = (f"after {RETRIES} retries" if _retry(err) else
+               "(not retried: the same input fails again)")
         store.write(_rows(study, cell, runs, None, ["failed"] * len(runs), [msg] * len(runs), 0.0))
         store.event(time.time(), "failed", f"cell {cell} runs {runs[0]}-{runs[-1]}: {msg}")
         report["failed_runs"] += len(runs)
-        log(f"task cell {cell} runs {runs[0]}-{runs[-1]} failed after {RETRIES} retries: {msg}")
+        log(f"task cell {cell} runs {runs[0]}-{runs[-1]} failed {why}: {msg}")
 
     try:
         if scheduler:
@@ -127,7 +159,7 @@ def execute(study: Study, store: Store, workers: int = 1, scheduler: str | None 
                         finish(run_task(study.table, cell, runs, threads=None))
                         break
                     except Exception as err:  # noqa: BLE001 - reported, retried, stored
-                        if attempt == RETRIES:
+                        if attempt == RETRIES or not _retry(err):
                             give_up(cell, runs, err)
                         else:
                             report["retried"] += 1
@@ -162,7 +194,7 @@ def _run_pool(study, pending, workers, finish, give_up, report, store, log) -> N
             while queue and len(running) < 2 * workers:
                 i = queue.pop(0)
                 cell, runs = pending[i]
-                running[pool.submit(run_task, study.table, cell, runs, 1)] = i
+                running[pool.submit(pool_task, study.table, cell, runs, 1)] = i
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             broken = False
             for fut in finished:
@@ -172,7 +204,7 @@ def _run_pool(study, pending, workers, finish, give_up, report, store, log) -> N
                 except Exception as err:  # noqa: BLE001 - a worker died or raised
                     broken |= "BrokenProcessPool" in type(err).__name__
                     attempts[i] += 1
-                    if attempts[i] > RETRIES:
+                    if attempts[i] > RETRIES or not _retry(err):
                         give_up(*pending[i], err)
                     else:
                         report["retried"] += 1
@@ -202,7 +234,7 @@ def _run_dask(study, pending, scheduler, finish, give_up, report, store, log) ->
         raise ParameterError("scheduler", "needs dask.distributed: pip install 'ltsmc[dask]'",
                              scheduler) from None
     with Client(scheduler) as client:
-        futures = {client.submit(run_task, study.table, cell, runs, 1, pure=False,
+        futures = {client.submit(pool_task, study.table, cell, runs, 1, pure=False,
                                  retries=RETRIES): (cell, runs) for cell, runs in pending}
         for fut in as_completed(futures):
             cell, runs = futures[fut]

@@ -172,10 +172,16 @@ def parse_study(data: dict[str, Any], base_dir: Path | None = None) -> Study:
             if r != v:
                 return r
         return v
-    if "controller.type" in grid and isinstance(grid["controller.type"], list):
-        grid = {**grid, "controller.type": [law(v) for v in grid["controller.type"]]}
-    if "controller.type" in sets:
-        sets = {**sets, "controller.type": law(sets["controller.type"])}
+    def laws_in(key: str, v: Any) -> Any:
+        """``v`` of ``key`` with its law modules named by file: ``controller.type`` or
+        the ``type`` of a whole ``controller`` table (the form a scenario uses)."""
+        if key == "controller.type":
+            return law(v)
+        if key == "controller" and isinstance(v, dict) and "type" in v:
+            return {**v, "type": law(v["type"])}
+        return v
+    grid = {k: [laws_in(k, v) for v in vs] for k, vs in grid.items()}
+    sets = {k: laws_in(k, v) for k, v in sets.items()}
     for k, v in sets.items():   # name the user's key when one of them is wrong
         _check_key(base_sc, "set", k, v)
     try:

@@ -10,6 +10,7 @@ import warnings
 
 import numpy as np
 
+from ..engine import LANES
 from ..metrics import METRIC_FIELDS, StepMetrics
 from ..simulate import simulate_metrics
 from .spec import Tuning
@@ -56,9 +57,17 @@ def _score(tu: Tuning, m: StepMetrics, pop: int) -> tuple[np.ndarray, np.ndarray
     return obj, feas, told, summaries
 
 
+#: the block width of every batch a tuning runs (see :func:`_evaluate`)
+TUNING_LANES = LANES
+
+
 def _evaluate(tu: Tuning, law: str, candidates: list[np.ndarray], runs: list[int]
               ) -> StepMetrics:
-    """One batch: every candidate on every run in ``runs`` (candidate-major)."""
+    """One batch: every candidate on every run in ``runs`` (candidate-major), in blocks
+    of :data:`TUNING_LANES` whatever its size: a generation (16 candidates x 4 runs) and
+    an evaluation (one candidate x 20-32 runs) then run on one set of compiled units (a
+    narrow block for the small batch had compiled every unit a second time: a cold
+    tuning of two laws compiled 26 s instead of 13 s)."""
     changes = [tu.decode(law, u) for u in candidates]
     first = tu.base.replace(changes[0])     # the whole scenario, validated once
     ctrls = [first.controller] + [first.controller_with(ch) for ch in changes[1:]]
@@ -70,7 +79,7 @@ def _evaluate(tu: Tuning, law: str, candidates: list[np.ndarray], runs: list[int
         duration=s.duration, control_dt=s.control_dt, substeps=s.substeps, seed=s.seed,
         runs=runs * len(candidates), uncertainty=first.uncertainty,
         measurement=first.measurement, actuator=first.actuator, friction=first.friction,
-        sensor=first.sensor, raise_on_failure=False, gains=G)
+        sensor=first.sensor, raise_on_failure=False, gains=G, lanes=TUNING_LANES)
 
 
 def convergence(trace: list[float]) -> dict:
