@@ -391,42 +391,75 @@ def test_a_grid_of_whole_controller_tables_naming_your_law_runs_on_two_workers(t
     assert rep["runs_stored"] == 4 and {r[4] for r in _results(tmp_path / "out")} == {"ok"}
 
 
-BAD_LAW = '''
+BAD_LAWS = '''
 from dataclasses import dataclass
 
 from ltsmc.controllers import SMC
 
 
 def _law_numba_cannot_compile(c, g, m, d, lanes):
-    open("nowhere")
+    import math  # noqa: F401  (runs in Python; numba compiles no import statement)
+    for i in range(c.n):
+        for l in lanes:
+            c.tau[i, l] = 0.0
+
+
+class GainTableMissing(Exception):
+    def __init__(self, joint, why):        # not its message: does not unpickle
+        super().__init__(f"joint {joint}: {why}")
+
+
+def _law_that_raises(c, g, m, d, lanes):
+    raise GainTableMissing(2, "no gain table for this pose")
 
 
 @dataclass(frozen=True)
 class Uncompilable(SMC):
     law_n = staticmethod(_law_numba_cannot_compile)
+
+
+@dataclass(frozen=True)
+class Raising(SMC):
+    law_n = staticmethod(_law_that_raises)
 '''
 
 
-def test_an_error_raised_in_a_worker_reaches_the_user_as_its_own_message(tmp_path):
-    """A law the compiled engine cannot build raises NotCompiledError in the worker
-    process that runs it: the parent stores and reports that error's own message (before:
-    it could not be unpickled, and the pool said only BrokenProcessPool), and does not
-    retry it (the same input fails again)."""
-    (tmp_path / "bad_law.py").write_text(BAD_LAW)
-    (tmp_path / "study.toml").write_text(
-        'name = "bad"\nbase = "paper-smc"\nseeds = 2\nchunk = 2\n[set]\n'
-        '"simulation.duration" = 0.1\n[grid]\n"controller.type" = ["bad_law:Uncompilable"]\n')
-    logged = []
+def _bad_study(tmp_path, law: str):
     from ltsmc.studies.execute import execute
     from ltsmc.studies.spec import load_study
     from ltsmc.studies.store import Store
+    (tmp_path / "bad_laws.py").write_text(BAD_LAWS)
+    (tmp_path / "study.toml").write_text(
+        'name = "bad"\nbase = "paper-smc"\nseeds = 2\nchunk = 2\n[set]\n'
+        f'"simulation.duration" = 0.1\n[grid]\n"controller.type" = ["bad_laws:{law}"]\n')
+    logged: list[str] = []
     study = load_study(tmp_path / "study.toml")
-    store = Store(tmp_path / "s.sqlite")
-    rep = execute(study, store, workers=2, quiet=True, log=logged.append)
-    assert rep["failed_runs"] == 2 and rep["retried"] == 0
-    assert len(logged) == 1 and "NotCompiledError: engine:" in logged[0], logged
-    assert "could not be compiled by numba" in logged[0]
-    assert "BrokenProcessPool" not in logged[0]
+    rep = execute(study, Store(tmp_path / "s.sqlite"), workers=2, quiet=True,
+                  log=logged.append)
+    return rep, [m for m in logged if "failed" in m]
+
+
+def test_a_law_numba_cannot_compile_in_a_worker_is_reported_with_its_own_message(tmp_path):
+    """The compiled engine's refusal (NotCompiledError, raised in the worker process that
+    runs the law) reaches the parent as itself, not retried (the same input fails again);
+    before, it could not be unpickled and the pool said only BrokenProcessPool."""
+    rep, failed = _bad_study(tmp_path, "Uncompilable")
+    assert rep["failed_runs"] == 2 and rep["retried"] == 0, failed[0]
+    assert len(failed) == 1 and "NotCompiledError: engine:" in failed[0], failed
+    assert "could not be compiled by numba" in failed[0] and "not retried" in failed[0]
+    assert "BrokenProcessPool" not in failed[0]
+
+
+def test_a_law_raising_an_exception_the_parent_cannot_rebuild_is_reported_by_its_message(
+        tmp_path):
+    """A user's law raises, in the worker, an exception whose ``__init__`` is not its
+    message: it crosses as a RuntimeError naming its type and message (retried, as any
+    error that is not the study's input), never as BrokenProcessPool."""
+    rep, failed = _bad_study(tmp_path, "Raising")
+    assert rep["failed_runs"] == 2 and rep["retried"] == 2, (rep, failed)
+    assert len(failed) == 1 and "RuntimeError: GainTableMissing: joint 2: no gain table " \
+        "for this pose" in failed[0], failed
+    assert "BrokenProcessPool" not in failed[0]
 
 
 class Odd(Exception):
@@ -445,8 +478,6 @@ def test_an_exception_that_cannot_cross_processes_is_sent_as_its_type_and_messag
     from ltsmc._validation import ParameterError
     from ltsmc.studies.execute import _portable
 
-    with pytest.raises(TypeError):         # what the parent met before
-        pickle.loads(pickle.dumps(Odd(1, 2)))
     sent = _portable(Odd(1, 2))
     assert type(sent) is RuntimeError and str(sent) == "Odd: 1/2"
     bad_k = ParameterError("controller.K", "must be > 0", -1)

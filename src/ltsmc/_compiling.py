@@ -48,6 +48,10 @@ _LLVM_DEFAULTS = engine._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
                                           "-unroll-threshold=300")
 
 
+#: what numba raises when it cannot compile a law (its bytecode checks, e.g. an import
+#: statement in the law, raise an error that is not a NumbaError)
+COMPILE_ERRORS = (numba.core.errors.NumbaError, numba.core.errors.UnsupportedBytecodeError)
+
 #: every unit or kernel this process really compiled (not loaded from the disk cache):
 #: ``(what, cache folder, seconds)``, in order (the test suite prints it at its end)
 COMPILED: list[tuple[str, str, float]] = []

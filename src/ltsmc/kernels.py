@@ -17,8 +17,8 @@ import numpy as np
 
 from . import engine
 from . import metrics_loop as ML
-from ._compiling import (_LLVM_OPTIONS, COMPILED, _announce, _compile,  # noqa: F401
-                         _digest, _unit_folder)
+from ._compiling import (_LLVM_OPTIONS, COMPILE_ERRORS, COMPILED,  # noqa: F401
+                         _announce, _compile, _digest, _unit_folder)
 from ._kernelcache import cache_base
 from .controllers import interface as li
 from .unit_build import (_kernels, _units, core_for, kernel_for,  # noqa: F401
@@ -163,7 +163,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
         _join(child, folder, what)
     try:
         _compile(kernel, folder, sig, what=what)
-    except numba.core.errors.NumbaError as err:
+    except COMPILE_ERRORS as err:
         first = str(err).strip().splitlines()[0][:200]
         raise engine.NotCompiledError(
             f"{name or 'the law'} could not be compiled by numba ({first}); engine "

@@ -21,7 +21,8 @@ from numba.extending import register_jitable
 from . import engine, units
 from .arms._rbd import NW
 from .controllers import interface as li
-from ._compiling import _anon, _build_cfunc, _law_source_key, _unit_folder, kernel_cache
+from ._compiling import (COMPILE_ERRORS, _anon, _build_cfunc, _law_source_key,
+                         _unit_folder, kernel_cache)
 
 # This module's functions are compiled (numba.njit, cfunc): its text names njit so that
 # the kernels' cache key (_kernelcache.source_digest) covers it.
@@ -216,7 +217,7 @@ def law_unit(law_n, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, n_g
     fn = _law_body(_jit(law_n), *key[2:], split=True, name=tag)
     try:
         unit = _build_cfunc(fn, units.LAW_SIG, folder, f"{name or 'the law'} for {n} joints")
-    except numba.core.errors.NumbaError as err:
+    except COMPILE_ERRORS as err:
         first = str(err).strip().splitlines()[0][:200]
         raise engine.NotCompiledError(
             f"{name or 'the law'} could not be compiled by numba ({first}); engine "

@@ -85,9 +85,16 @@ def _portable(err: BaseException) -> BaseException:
     else a RuntimeError carrying its type and message: an exception the parent cannot
     rebuild (an ``__init__`` taking other arguments than its message) breaks the whole
     pool, and the user then sees only ``BrokenProcessPool``."""
+    import io
     import pickle
     try:
-        pickle.loads(pickle.dumps(err))
+        # the classes' own reductions only: a process where dask installed tblib's
+        # reducers for every exception type would round-trip what a worker cannot send
+        buf = io.BytesIO()
+        pickler = pickle.Pickler(buf)
+        pickler.dispatch_table = {}
+        pickler.dump(err)
+        pickle.loads(buf.getvalue())
         return err
     except Exception:  # noqa: BLE001 - any failure to round-trip
         return RuntimeError(f"{type(err).__name__}: {err}")
