@@ -70,8 +70,10 @@ def test_thread_count_does_not_change_results():
         np.testing.assert_array_equal(a.diagnostics["S"], c.diagnostics["S"])
 
 
-def test_cost_is_linear_in_batch_and_duration_smoke():
-    """Shapes and work scale linearly (timing linearity itself is shown by the benchmark)."""
+def test_a_longer_larger_batch_begins_with_the_runs_of_a_shorter_smaller_one():
+    """Twice the runs for twice the time: twice the rows and samples, and its first runs'
+    first samples are the shorter batch's to the bit (runs are independent of the batch
+    they are in and of the duration after them).  Timing is the benchmark's job."""
     a = simulate(SMC(), duration=0.5, batch=2)
     b = simulate(SMC(), duration=1.0, batch=4)
     assert b.q.shape[0] == 2 * a.q.shape[0] and b.q.shape[1] - 1 == 2 * (a.q.shape[1] - 1)

@@ -30,9 +30,16 @@ def test_every_law_drives_a_positive_step_error_toward_zero(ctrl):
     e = tr.e[0]
     assert np.all(e[:STEP_ROW] == 0)
     assert np.all(e[STEP_ROW] == 5.0)
-    # the error shrinks on every joint and q moves toward the target, never away
-    assert np.all(np.abs(e[-1]) < 0.9 * 5.0)  # joint 2 under K = 10 N m is slow (spec §2.1)
+    # q moves toward the target, never away: the error stays within the step, and its
+    # mean over the last second is below its mean over the first second after the step on
+    # every joint; joints 1 and 3 end within a quarter of the step (joint 2 under
+    # K = 10 N m is still in its reaching phase, about 20 s long: spec §2.1)
+    a = np.abs(e)
+    assert np.all(a[STEP_ROW:] <= 5.0 + 1e-9)
     assert np.all(tr.q[0, STEP_ROW:].min(axis=0) > -0.05)
+    first, last = a[STEP_ROW:STEP_ROW + 1000].mean(axis=0), a[-1000:].mean(axis=0)
+    assert np.all(last < 0.9 * first), (first, last)
+    assert np.all(a[-1, [0, 2]] < 0.25 * 5.0), a[-1]
 
 
 def test_boundary_layer_is_reached_kept_and_bounds_the_error():

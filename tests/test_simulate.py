@@ -1,5 +1,6 @@
 """The sampled-data simulator: integrator order, energy, determinism, batching, noise."""
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,13 +32,47 @@ def free_motion(h: float, t_end: float, q0=(0.2, -0.4, 0.9), qd0=(1.0, -0.5, 0.8
     return np.array(hist)
 
 
-def test_rk4_convergence_order_is_four():
-    t_end = 0.5
-    ref = free_motion(1e-4, t_end)[-1]
-    hs = np.array([0.02, 0.01, 0.005, 0.0025])
-    err = [np.abs(free_motion(h, t_end)[-1] - ref).max() for h in hs]
-    slope = np.polyfit(np.log(hs), np.log(err), 1)[0]
-    assert 3.8 < slope < 4.2, (slope, err)
+def _no_torque(c, g, m, d, lanes):
+    """A law that applies no torque: the arm falls under gravity."""
+    for i in range(c.n):
+        for l in lanes:
+            c.tau[i, l] = 0.0
+
+
+@dataclass(frozen=True)
+class NoTorque(SMC):
+    law_n = staticmethod(_no_torque)
+
+
+def _fall(substeps: int, engine_name: str, duration: float = 0.5, dt: float = 0.05):
+    """The paper's PUMA falling from rest at q = 0 under no torque, simulated by the engine
+    (its sampled loop and RK4 with ``substeps`` steps per sample of ``dt``)."""
+    return simulate(NoTorque(), duration=duration, control_dt=dt, substeps=substeps,
+                    engine_name=engine_name)
+
+
+@pytest.mark.parametrize("engine_name", ["fast", "reference"])
+def test_the_engines_rk4_converges_with_order_four(engine_name):
+    """The order of the integrator both engines run (``providers._rk4``), measured on the
+    engines themselves: the final state of a fall against a 400-substep reference, as the
+    substeps double (h = 50 ms ... 6.25 ms)."""
+    ref = _fall(400, engine_name)
+    final = np.concatenate([ref.q[0, -1], ref.qd[0, -1]])
+    assert np.abs(ref.q[0, -1] - ref.q[0, 0]).max() > 0.1          # the arm really falls
+    subs = np.array([1, 2, 4, 8])
+    err = [np.abs(np.concatenate([t.q[0, -1], t.qd[0, -1]]) - final).max()
+           for t in (_fall(int(s), engine_name) for s in subs)]
+    slope = np.polyfit(np.log(0.05 / subs), np.log(err), 1)[0]
+    assert 3.7 < slope < 4.3, (slope, err)
+
+
+def test_the_test_integrator_is_the_engines_to_rounding():
+    """``engine.integrate`` (the 3-joint RK4 the energy tests below use) computes the
+    engine's step: one fall, both ways, agree to rounding."""
+    tr = _fall(4, "reference", duration=0.2)
+    x = free_motion(0.05 / 4, 0.2, q0=tuple(tr.q[0, 0]), qd0=tuple(tr.qd[0, 0]))
+    np.testing.assert_allclose(x[-1, :3], tr.q[0, -1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(x[-1, 3:], tr.qd[0, -1], rtol=0, atol=1e-11)
 
 
 def test_unforced_motion_conserves_energy():
