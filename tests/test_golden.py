@@ -31,11 +31,24 @@ def _check(case, traj, dt):
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_fast_engine_matches_pinned_trajectory(name):
+def test_fast_engine_matches_pinned_trajectory_and_its_in_loop_metrics(name, monkeypatch):
+    """The fast engine gives the pinned trajectory; the same run's metrics, accumulated in
+    its loop, equal the sample-based definitions (``metrics_from_samples``, disabled while
+    the run is made, so the two sides cannot be the same computation).  One run serves
+    both checks: every shipped scenario is a case (test below)."""
+    import ltsmc.metrics as M
+    from test_inloop_metrics import assert_metrics_equal
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the fast engine computed its metrics from samples")
     case = CASES[name]
     sc = _scenario(case)
+    monkeypatch.setattr(M, "metrics_from_samples", forbidden)
     traj = sc.run(runs=case["runs"], engine_name="fast", record_every=1)
+    monkeypatch.undo()
     _check(case, traj, sc.simulation.control_dt)
+    assert traj.info["engine"] == "fast"
+    assert_metrics_equal(traj.metrics, M.metrics_from_samples(traj))
 
 
 def test_golden_file_covers_every_shipped_scenario_and_law():

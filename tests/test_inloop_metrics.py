@@ -13,7 +13,7 @@ import pytest
 from ltsmc import simulate
 from ltsmc.controllers import SMC, LTSMC, AdaptiveSMC, ComputedTorque, SuperTwisting
 from ltsmc.disturbances import BandLimitedWhiteNoise
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path, shipped_scenarios
+from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
 from ltsmc.metrics import METRIC_FIELDS, metrics_from_samples
 from ltsmc.models import Puma560, Puma560Constants
 from ltsmc.references import Quintic, Sine, Step
@@ -42,19 +42,8 @@ def test_in_loop_metrics_equal_the_per_run_definitions(ctrl):
     assert np.isfinite(tr.metrics.rise_time).any()  # something real was compared
 
 
-@pytest.mark.parametrize("name", shipped_scenarios())
-def test_in_loop_metrics_of_every_shipped_scenario(name, monkeypatch):
-    """The fast engine's metrics (accumulated in its loop, on every arm) equal the
-    sample-based definitions; the run is made with the sample-based function disabled, so
-    the two sides cannot be the same computation."""
-    import ltsmc.metrics as M
-
-    def forbidden(*args, **kwargs):
-        raise AssertionError("the fast engine computed its metrics from samples")
-    monkeypatch.setattr(M, "metrics_from_samples", forbidden)
-    tr = load_scenario(shipped_scenario_path(name)).run(record_every=1)
-    monkeypatch.undo()
-    assert_metrics_equal(tr.metrics, metrics_from_samples(tr))
+# every shipped scenario's in-loop metrics are checked on its golden run
+# (test_golden.test_fast_engine_matches_pinned_trajectory_and_its_in_loop_metrics)
 
 
 @pytest.mark.parametrize("ref", [Quintic(), Sine()], ids=["quintic", "sine"])

@@ -36,7 +36,9 @@ def test_one_core_serves_a_plant_with_and_without_friction():
     before = set(kernels._units)
     rough = smc.replace({"robot.friction.preset": "corke"}).run(record_every=1)
     added = {k[0] for k in set(kernels._units) - before}
-    assert "plant" in added and "core" not in added, added
+    assert "core" not in added, added          # (its plant unit may be built already)
+    plants = {k[5] for k in kernels._units if k[0] == "plant" and k[1] == 3}
+    assert plants == {0.0, 1.0}               # the friction flag: two plant units
     assert not np.array_equal(plain.q, rough.q)
 
 
