@@ -202,7 +202,7 @@ def test_integral_smc_has_no_reaching_phase():
 
 def test_disturbance_observer_estimates_the_disturbance_and_removes_its_error():
     """delta^' = L (delta - delta^): under a nearly constant torque the estimate reaches
-    M(q)^-1 d, and with K_a below the disturbance the error still vanishes (it does not
+    delta = -M(q)^-1 d (the disturbance adds to the torque; e = q_d - q), and with K_a below the disturbance the error still vanishes (it does not
     under SMC with the same gain)."""
     d = SinusoidalDisturbance(amplitude=(4.0, 8.0, 3.0), frequency=(1e-4,) * 3,
                               phase=(math.pi / 2,) * 3)

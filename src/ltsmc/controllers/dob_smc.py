@@ -7,8 +7,9 @@ on the sliding dynamics, its estimate fed forward, a switching term for what it 
     tau    = M^(q) (qdd_d + lam ed + v) + N^(q, qd)
     z     <- z + L (v - delta^) dt             (after its use at this sample)
 
-With an exact model ``S' = -v + delta``, ``delta = M^-1 (d + model error)`` the lumped
-disturbance in acceleration units, and the observer gives ``delta^' = L (delta - delta^)``:
+With an exact model ``S' = -v + delta``, ``delta = -M^-1 (d + model error)`` the lumped
+disturbance in acceleration units (its sign that of ``e = q_d - q`` when ``d`` adds to the
+torque, ``M qdd + N = tau + d``), and the observer gives ``delta^' = L (delta - delta^)``:
 the estimate is ``delta`` through a first-order lag of time constant ``1/L`` — Chen et al.'s
 ``d^ = z + p(x)``, ``z' = -l(x) z - l(x) (p(x) + f(x) + g(x) u)`` with ``p = L S`` and
 ``l = L``, so that the observer needs no acceleration.  A slowly varying disturbance is

@@ -6,8 +6,9 @@ sliding variable that starts at zero, so there is no reaching phase::
     tau  = M^(q) (qdd_d + Kd ed + Kp e + K_a sat(S / phi)) + N^(q, qd)
 
 With an exact model the error obeys ``e'' = -Kd e' - Kp e - K_a sat(S / phi) + delta`` and
-``dS/dt = -K_a sat(S / phi) + delta`` (``delta = M^-1 d``, the disturbance in acceleration
-units): the sliding mode holds from t = 0, the motion on it is the nominal PD's, and
+``dS/dt = -K_a sat(S / phi) + delta`` (``delta = -M^-1 d``, the disturbance in acceleration
+units, with the sign it takes in ``e = q_d - q`` when ``d`` adds to the torque:
+``M qdd + N = tau + d``): the sliding mode holds from t = 0, the motion on it is the nominal PD's, and
 without a disturbance ``S`` stays 0 and the law *is* computed torque with ``Kp, Kd``.
 Utkin & Shi's ``s = sigma_0(x) + z``, ``z' = -d sigma_0/dx (f + B u_0)``, ``z(0) = -sigma_0(x(0))``
 (their sec. 2, "integral sliding mode"), with ``sigma_0 = ed`` and ``u_0`` the PD above.

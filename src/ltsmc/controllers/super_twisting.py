@@ -6,8 +6,11 @@
     tau = M^(q) (qdd_d + lam ed + v) + N^(q, qd)
 
 With an exact model the sliding dynamics are ``dS/dt = -v + delta``; for ``|d delta/dt| <= L``
-a sufficient condition is ``k2 > L`` and ``k1^2 >= 4 L (k2 + L) / (k2 - L)``; the common
-choice ``k1 = 1.5 sqrt(L)``, ``k2 = 1.1 L`` (Levant 1998) is the default with ``L = 10``.
+a sufficient condition is ``k2 > L`` and ``k1^2 >= 4 L (k2 + L) / (k2 - L)``.  The default,
+``k1 = 1.5 sqrt(L)``, ``k2 = 1.1 L`` with ``L = 10``, does not meet it (k1^2 = 22.5 against
+840): it is Levant's recommended setting (Levant 1998, for the differentiator of the same
+structure), chosen in practice, whose finite-time convergence Seeber & Horn proved
+directly (Automatica 84, 2017); that condition is sufficient, not necessary.
 White noise makes delta non-differentiable, so the guarantee does not strictly hold in the
 paper's noisy test.
 """
