@@ -358,19 +358,25 @@ def test_a_study_of_any_laws_compares_every_pair(tmp_path):
         assert f"{b}'s settled RMS error is" in md
 
 
+def _own_law_study(tmp_path, name: str, seeds: int, duration: float, grid: str) -> dict:
+    """A study beside a copy of examples/own_law's law module, whose ``[grid]`` is
+    ``grid``, run on two spawned workers."""
+    import shutil
+    ex_dir = Path(__file__).resolve().parents[1] / "examples" / "own_law"
+    shutil.copy(ex_dir / "integral_smc.py", tmp_path)
+    (tmp_path / "study.toml").write_text(
+        f'name = "{name}"\nbase = "paper-smc-noise"\nseeds = {seeds}\nchunk = 2\n[set]\n'
+        f'"simulation.duration" = {duration}\n[grid]\n{grid}\n')
+    return run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True)
+
+
 def test_a_study_compares_your_own_law_with_a_shipped_one_on_two_workers(tmp_path):
     """The law module lies beside the study file, not on the workers' path: the grid names
     it by its module, the study's table by its file, so spawned workers import it and
     every run is stored (before: every run failed, BrokenProcessPool); the summary has
     the paired comparison of the two laws."""
-    import shutil
-    ex_dir = Path(__file__).resolve().parents[1] / "examples" / "own_law"
-    shutil.copy(ex_dir / "integral_smc.py", tmp_path)
-    (tmp_path / "study.toml").write_text(
-        'name = "own-vs-smc"\nbase = "paper-smc-noise"\nseeds = 4\nchunk = 2\n[set]\n'
-        '"simulation.duration" = 1.0\n[grid]\n'
-        '"controller.type" = ["smc", "integral_smc:IntegralSMC"]\n')
-    rep = run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True)
+    rep = _own_law_study(tmp_path, "own-vs-smc", 4, 1.0,
+                         '"controller.type" = ["smc", "integral_smc:IntegralSMC"]')
     assert rep["runs_stored"] == 8 and {r[4] for r in _results(tmp_path / "out")} == {"ok"}
     md = (tmp_path / "out" / "summary.md").read_text()
     assert "## Paired comparison: IntegralSMC − SMC on the same seeds" in md
@@ -380,14 +386,9 @@ def test_a_grid_of_whole_controller_tables_naming_your_law_runs_on_two_workers(t
     """A grid whose values are whole ``controller`` tables (the form a scenario uses)
     naming a law beside the study file: the spawned workers import it (its type is
     resolved to its file as the base's is), so every run is stored."""
-    import shutil
-    ex_dir = Path(__file__).resolve().parents[1] / "examples" / "own_law"
-    shutil.copy(ex_dir / "integral_smc.py", tmp_path)
-    (tmp_path / "study.toml").write_text(
-        'name = "own-vs-smc-tables"\nbase = "paper-smc-noise"\nseeds = 2\nchunk = 2\n'
-        '[set]\n"simulation.duration" = 0.2\n[grid]\ncontroller = [{ type = "smc" }, '
-        '{ type = "integral_smc:IntegralSMC", ki = 2.0 }]\n')
-    rep = run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True)
+    rep = _own_law_study(tmp_path, "own-vs-smc-tables", 2, 0.2,
+                         'controller = [{ type = "smc" }, '
+                         '{ type = "integral_smc:IntegralSMC", ki = 2.0 }]')
     assert rep["runs_stored"] == 4 and {r[4] for r in _results(tmp_path / "out")} == {"ok"}
 
 
