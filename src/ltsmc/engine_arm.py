@@ -12,7 +12,7 @@ Every law, shipped or a user's, is a function of the law interface
   Python law runs here).
 * the block loop (:func:`_make_core_loop`), compiled by numba and run by
   :func:`ltsmc.kernels.run_fast`: runs in blocks of lanes, as the core of the split
-  engine (one per plant provider, arm shape and width; the law and the model's
+  engine (one per arm shape and width; the plant's RK4 step, the law and the model's
   operations are units of their own, :mod:`ltsmc.units`) or as one law's fused kernel
   (:func:`ltsmc.unit_build.kernel_for`); the laws', the models' and the plant's loops
   over lanes are vectorised by LLVM.
@@ -85,11 +85,11 @@ LANES = engine.LANES   # runs per block of the arm kernel (lanes of the block bu
 
 def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                     width: int = LANES, law_body=None, name: str = "core"):
-    """The block loop of the engine for one plant provider (``mdh``), arm shape, plant
-    friction and block ``width``: the core of the split engine (:mod:`ltsmc.units`),
-    which calls the law at every sample through the address ``law`` (a law unit,
-    :func:`ltsmc.unit_build.law_unit`) with the ops unit's address ``ops``, whatever the
-    law; or, given ``law_body`` (``unit_build._law_body`` of one law, its model inline),
+    """The block loop of the engine for an arm shape and block ``width``: the core of the
+    split engine (:mod:`ltsmc.units`), which calls the law at every sample through the
+    address ``law`` (a law unit, :func:`ltsmc.unit_build.law_unit`) with the ops unit's
+    address ``ops``, whatever the law, and the plant unit at ``plant`` for the step (its
+    provider ``mdh`` and ``plant_fric`` unused); or, given ``law_body`` (``unit_build._law_body`` of one law, its model inline),
     the fused kernel of that law, which calls it directly.  ``name`` names the generated
     step function (see ``unit_build.kernel_for``).
 

@@ -101,10 +101,11 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     after ``law`` (with ``ph`` the nominal arm parameters instead of ``nm``, and the
     nominal convention ``nom_mdh`` first), the metrics accumulated into ``margs``.
 
-    The split engine (:mod:`ltsmc.units`): the plant's core, the controller model's ops
-    unit and the law's own unit, each compiled (or loaded) alone; a core that is not cached
-    and the plant unit not cached compile in child processes meanwhile (:func:`_aside`).  ``fused``: the law's
-    fused kernel instead (:func:`kernel_for`), the same bits.
+    The split engine (:mod:`ltsmc.units`): the core, the plant unit, the controller
+    model's ops unit and the law's own unit, each compiled (or loaded) alone; a core and a
+    rigid-body plant unit that are not cached compile in child processes meanwhile
+    (:func:`_aside`).  ``fused``: the law's fused kernel instead (:func:`kernel_for`), the
+    same bits.
 
     ``chunks`` are ``(lo, hi)`` run ranges covering the batch, simulated on ``threads``
     threads (``engine.run_chunks``); with ``keep_tau`` each chunk keeps its full-rate

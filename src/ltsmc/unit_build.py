@@ -1,9 +1,9 @@
 """Building the engine's compile units (:mod:`ltsmc.units`) and the fused kernel.
 
-* :func:`core_for`: the core, a cached ``njit`` dispatcher per plant provider, arm shape,
-  plant friction and block width;
-* :func:`plant_unit`: the plant's forward dynamics the core's RK4 calls, a cached
-  ``cfunc``;
+* :func:`core_for`: the core, a cached ``njit`` dispatcher per arm shape and block
+  width;
+* :func:`plant_unit`: the plant's RK4 step (per provider and friction flag), a cached
+  ``cfunc`` the core calls once per sample;
 * :func:`ops_unit`: the controller model's operations, a cached ``cfunc``;
 * :func:`law_unit`: one law, a cached ``cfunc`` the core calls once per sample;
 * :func:`kernel_for`: the *fused* kernel of one law: the same core loop calling the same

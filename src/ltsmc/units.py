@@ -3,12 +3,14 @@
 A fused kernel (:func:`ltsmc.unit_build.kernel_for`) compiles one law together with the
 whole plant, the law's nominal model, sensing, drives and the metric accumulators, so all
 of that law-independent code is optimised again for every law.  The split engine
-compiles three units instead, each cached on disk under a key of what it depends on:
+compiles four units instead, each cached on disk under a key of what it depends on:
 
 * the **core** (:func:`ltsmc.engine_arm._make_core_loop`): time loop, sensing, delay,
-  drives, the plant's RK4, the metric accumulators, the divergence check; per plant
-  provider, joints, parameter counts, plant friction and block width.  It does not depend
-  on the law;
+  drives, the metric accumulators, the divergence check; per joints, parameter counts and
+  block width.  It depends on neither the law nor the plant's provider;
+* the **plant** (:func:`ltsmc.unit_build.plant_unit`): the plant's RK4 step, called once
+  per sample; per provider (the explicit PUMA or an arm's RNEA + CRBA + Cholesky), joints,
+  parameter counts, plant friction and width;
 * the **model ops** (:func:`ltsmc.unit_build.ops_unit`): the nominal model's inverse
   dynamics and mass matrix (RNEA, CRBA or the explicit PUMA formulas), per model kind,
   joints, parameter count, model friction and width;
@@ -16,7 +18,7 @@ compiles three units instead, each cached on disk under a key of what it depends
   interface's light helpers (switching functions, the sliding tail's bookkeeping), per
   law, its layouts, joints and the block layout.
 
-All three work on one block buffer ``WS (rows, width)``: the core's rows first (their
+All four work on one block buffer ``WS (rows, width)``: the core's rows first (their
 offsets depend only on the arm), the law's gains, state and diagnostics after.  A unit
 called by another is a numba ``cfunc``; its address is passed at run time as an int64
 argument (never a closure constant: numba hashes a closure's contents into the cache key,
