@@ -89,8 +89,9 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
     split engine (:mod:`ltsmc.units`), which calls the law at every sample through the
     address ``law`` (a law unit, :func:`ltsmc.unit_build.law_unit`) with the ops unit's
     address ``ops``, whatever the law, and the plant unit at ``plant`` for the step (its
-    provider ``mdh`` and ``plant_fric`` unused); or, given ``law_body`` (``unit_build._law_body`` of one law, its model inline),
-    the fused kernel of that law, which calls it directly.  ``name`` names the generated
+    provider ``mdh`` and ``plant_fric`` unused); or, given ``law_body``
+    (``unit_build._law_body`` of one law, its model inline), the fused kernel of that law
+    (its plant inline too), which calls it directly.  ``name`` names the generated
     step function (see ``unit_build.kernel_for``).
 
     Runs go in blocks of ``width`` lanes, lane-major: every per-run quantity of a block
