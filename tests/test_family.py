@@ -173,6 +173,24 @@ def test_twisting_shrinks_each_half_turn_by_its_contraction():
     assert np.abs(np.diff(w, axis=0)).max() <= 400.0 * (1 + rho) * 1e-3 * (1 + 1e-12)
 
 
+def test_quasi_continuous_regularised_at_the_origin_does_not_chatter_at_rest():
+    """Levant's law is discontinuous at e = ed = 0, where the sampled loop sits at rest, so
+    it chatters there like sign-SMC; with epsilon > 0 it is continuous at the origin too:
+    on the paper's step at 1 kHz (exact model) the torque's TV over the last second falls
+    by over 100x on every joint while the error stays settled (measured: 1.6e5 / 3.7e5 /
+    7.0e4 against 631 / 1558 / 354 N m/s; |e| <= 4.9e-5 and 1.3e-6 rad).  A law whose
+    epsilon were not in its denominator would chatter as before and fail."""
+    def last_second(law):
+        tr = _run(law, duration=6.0)
+        tail = slice(tr.t.size - 1000, None)
+        return (np.abs(np.diff(tr.tau[0, tail], axis=0)).sum(axis=0),
+                np.abs(tr.e[0, tail]).max(axis=0))
+    tv0, e0 = last_second(QuasiContinuous())
+    tv, e = last_second(QuasiContinuous(epsilon=0.2))
+    assert np.all(tv < tv0 / 100), (tv, tv0)
+    assert np.all(e0 < 1e-4) and np.all(e < 1e-4), (e0, e)
+
+
 def test_quasi_continuous_converges_in_finite_time_scaling_with_homogeneity():
     """nu(k^2 e, k ed) = nu(e, ed): four times the step takes twice the time to the same
     relative error (Levant 2005); |nu| <= alpha always."""
