@@ -46,8 +46,7 @@ def _aside(key: tuple, folder: str, sig: tuple | None = None):
     """Compile the law-independent unit of ``key`` in a child process (numba compiles one
     function at a time in a process, so the law and model units compile here meanwhile,
     on the other core): the core (``key[0] == "core"``) for the signature ``sig``, or the
-    plant unit (``"plant"``).  Nothing is started when the unit is cached, built here
-    already (a core's dispatcher is made before its signature compiles), being compiled
+    plant unit (``"plant"``).  Nothing is started when the unit is cached, being compiled
     aside, or the machine has one core; returns the child (``subprocess.Popen``) or
     None."""
     import os
@@ -55,8 +54,7 @@ def _aside(key: tuple, folder: str, sig: tuple | None = None):
     import subprocess
     import sys
     if os.environ.get(_ASIDE_ENV, "1") == "0" or (os.cpu_count() or 1) < 2 or \
-            _cached(folder) or folder in _children or \
-            (key[0] == "plant" and key in _units):
+            _cached(folder) or folder in _children:
         return _children.get(folder)
     code = ("import pickle, sys\n"
             "key, sig, path = pickle.loads(sys.stdin.buffer.read())\n"
@@ -150,10 +148,14 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
             child = _aside(key, folder, sig)
         pkey = ("plant", n, int(mdh), n_pa, n_ph, float(plant_fric), int(fr.size),
                 int(lanes))
-        pfolder = _unit_folder("plant", pkey)
-        # a rigid-body plant (RNEA + CRBA + Cholesky, 10-15 s) compiles aside as well; the
-        # explicit PUMA's (2 s) compiles here, quicker than a child process starts
-        pchild = _aside(pkey, pfolder) if int(mdh) != li.EXPLICIT else None
+        # a rigid-body plant (RNEA + CRBA + Cholesky, 10-19 s) compiles aside as well; the
+        # explicit PUMA's (2 s) compiles here, quicker than a child process starts; one
+        # built in this process already is not looked for on disk (a tuning calls this
+        # every generation)
+        pchild = pfolder = None
+        if pkey not in _units and int(mdh) != li.EXPLICIT:
+            pfolder = _unit_folder("plant", pkey)
+            pchild = _aside(pkey, pfolder)
         ops = ops_unit(int(nom_mdh), n, n_ph, nom_fric, int(lanes))
         law = law_unit(law_n, n, int(nom_mdh), n_pa, n_ph, layouts, *sizes, nom_fric,
                        bool(tanh), int(lanes), name=name)

@@ -2,10 +2,11 @@
 
 The split engine (:mod:`ltsmc.units`) compiles, once per machine, a *core* per arm shape
 and block width, a *plant* unit per plant provider (with or without friction) and a
-*model-ops* unit per nominal model; each law then compiles alone in seconds.  ``warmup`` builds those units ahead of time, for every shipped
-arm (or the ones named) and both block widths the engine chooses (16 lanes for a batch of
-at most 32 runs, 64 beyond), by running each arm's shipped SMC scenario for two samples:
-the same call, and so the same compiled signature, as a real run.  The arms compile side
+*model-ops* unit per nominal model; each law then compiles alone in seconds.  ``warmup``
+builds those units ahead of time, for every shipped arm (or the ones named) and both
+block widths the engine chooses (16 lanes for a batch of at most 32 runs, 64 beyond), by
+running each arm's shipped SMC scenario for two samples: the same call, and so the same
+compiled signature, as a real run.  The arms compile side
 by side in worker processes (numba compiles one function at a time per process).
 """
 
@@ -27,8 +28,8 @@ ARMS = {"puma560": "paper-smc", "planar-2": "planar-2-smc", "puma560-6": "puma56
 
 def warm_arm(arm: str, width: int) -> tuple[str, int, float, str]:
     """Compile (or load) the core, plant and model-ops units of ``arm`` at ``width``
-    lanes, and SMC's law unit beside them: two samples of its shipped scenario.  Returns ``(arm,
-    width, seconds, why it was skipped or "")``: an arm whose scenario needs a package
+    lanes, and SMC's law unit beside them: two samples of its shipped scenario.  Returns
+    ``(arm, width, seconds, why it was skipped or "")``: an arm whose scenario needs a package
     that is not installed (the UR5's URDF comes with example-robot-data) is skipped with
     that one line, not raised across the process boundary."""
     from ._validation import ParameterError
