@@ -30,9 +30,14 @@ from .fuzzy_smc import FuzzySMC
 from .tde_smc import TDESMC
 from .dob_smc import DOBSMC
 from .slotine_li import SlotineLi
+from .implicit_smc import ImplicitSMC
+from .implicit_super_twisting import ImplicitSuperTwisting
+from .discrete_reaching import DiscreteReaching
+from .discrete_smc import DiscreteSMC
 
 __all__ = ["Controller", "ControlOutput", "SMC", "LTSMC", "ComputedTorque", "SuperTwisting",
            "AdaptiveSMC", "IntegralSMC", "TerminalSMC", "NonsingularTerminalSMC",
            "FastTerminalSMC", "FixedTimeSMC", "Twisting", "QuasiContinuous",
            "ExponentialReaching", "PowerRateReaching", "FuzzySMC", "TDESMC", "DOBSMC", "SlotineLi",
+           "ImplicitSMC", "ImplicitSuperTwisting", "DiscreteReaching", "DiscreteSMC",
            "sliding", "interface", "registry"]

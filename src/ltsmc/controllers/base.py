@@ -118,6 +118,19 @@ class Controller:
         (none by default; LTSMC's ``step_size`` is the commanded motion per joint)."""
         return {}
 
+    def law_notes(self, dt: float) -> list[str]:
+        """Properties of the law that follow from its gains and the control period ``dt``
+        (s), one sentence each, for ``ltsmc laws NAME`` (none by default; Gao's discrete
+        reaching law states its quasi-sliding band)."""
+        return []
+
+    @classmethod
+    def sensor_fields(cls, delay: int) -> dict:
+        """Defaults a scenario file gives the law from its ``[sensor]`` table, where the
+        ``[controller]`` table does not set them: none by default; the laws that predict
+        over the loop's delay (implicit and discrete-time SMC) take ``delay``."""
+        return {}
+
     def gains_layout(self) -> dict[str, tuple[int, int]]:
         """``name -> (offset, width)`` in :meth:`gains_vector` for this controller's arm."""
         out, k = {}, 0

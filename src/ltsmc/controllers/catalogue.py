@@ -100,6 +100,14 @@ def law_page(name: str) -> str:
             lines.append(f"      default on {label:22s} {_fmt(value)}")
         if key in space:
             lines.append(f"      tuned in {_space(space[key])}")
+    try:
+        notes = cls().law_notes(1e-3) if hasattr(cls, "law_notes") else []
+    except ParameterError as err:
+        notes = [f"(at its defaults: {err})"]
+    if notes:
+        lines += ["", "at its defaults on the paper's PUMA, 1 kHz:"] + \
+            [textwrap.fill(t, 92, initial_indent="  ", subsequent_indent="    ")
+             for t in notes]
     doc = inspect.getdoc(sys.modules[cls.__module__]) or ""
     lines += ["", "equations:", textwrap.indent(doc, "  ")]
     return "\n".join(lines) + "\n"

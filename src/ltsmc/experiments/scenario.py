@@ -268,8 +268,8 @@ def controller_class(kind: Any, base_dir: str | None = None) -> type[Controller]
     return cls
 
 
-def _controller(t: dict, reference: Reference, plant: Any, base_dir: str | None = None
-                ) -> tuple[Controller, dict]:
+def _controller(t: dict, reference: Reference, plant: Any, base_dir: str | None = None,
+                sensor_delay: int = 0) -> tuple[Controller, dict]:
     kind = t.get("type", "smc")
     cls = controller_class(kind, base_dir)
     hidden = {"model", *cls.from_scenario}     # fields the scenario sets, not the user
@@ -292,7 +292,8 @@ def _controller(t: dict, reference: Reference, plant: Any, base_dir: str | None 
         nominal, model_resolved = _constants("controller.model", model_table)
     else:  # default: the controller's model is the plant's
         nominal, model_resolved = plant, None
-    kwargs = {k: v for k, v in t.items() if k not in ("type", "model")}
+    kwargs = {**cls.sensor_fields(sensor_delay),     # a value the user gave wins
+              **{k: v for k, v in t.items() if k not in ("type", "model")}}
     kwargs.update(cls.scenario_fields(reference))
     model = nominal if isinstance(nominal, Arm) else Puma560(nominal)
     ctrl = _build("controller", cls, {**kwargs, "model": model})
@@ -331,13 +332,13 @@ def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenari
     if fric_resolved:
         robot_resolved = {**robot_resolved, "friction": fric_resolved}
     reference, ref_resolved = _reference(_table(data, "reference", ""), n_joints)
+    sen, sen_resolved = _sensor(_table(data, "sensor", ""), n_joints)
     ctrl, ctrl_resolved = _controller(_table(data, "controller", ""), reference, plant,
-                                      base_dir)
+                                      base_dir, 0 if sen is None else sen.delay)
     dist, dist_resolved = _disturbance(_table(data, "disturbance", ""), sim.control_dt)
     unc, unc_resolved = _uncertainty(_table(data, "uncertainty", ""))
     meas, meas_resolved = _measurement(_table(data, "measurement", ""), n_joints)
     act, act_resolved = _actuator(_table(data, "actuator", ""), plant)
-    sen, sen_resolved = _sensor(_table(data, "sensor", ""), n_joints)
     resolved = {
         "name": name,
         "simulation": _dataclass_table(sim),

@@ -1,0 +1,66 @@
+"""Pieces shared by the laws designed for the sampled loop (implicit and discrete-time SMC):
+the prediction of the sliding variable over the loop's delay, and its state.
+
+The loop holds each command for one control period ``h`` and, with ``[sensor] delay = d``,
+applies the command computed from the measurement at sample k only at sample k + d.  With
+the controller's model exact and the acceleration held over a sample, a robust
+acceleration ``u`` (rad/s^2) applied over one period moves the sliding variable by
+``-beta u``: ``beta = h`` for the backward-Euler discretisation of ``dS/dt = -u`` (the
+implicit laws) and ``beta = h (1 + lam h / 2)`` for the exact zero-order-hold
+discretisation of ``S = lam e + ed`` (the discrete-time laws).  At sample k the commands
+of the d previous samples are already on their way to the drive, so the sliding variable
+that the new command meets is predicted as
+
+    S~ = S_k - beta (u_{k-1} + ... + u_{k-d})
+
+(a Smith-predictor form; ``d = 0``: ``S~ = S_k``).  The law keeps its last d robust terms
+in its state, ``d`` rows of n after the rows of its own (``off`` below): row
+``off + j n + i`` holds joint i's ``u_{k-1-j}``.  The terms left out of the prediction
+(the change of the equivalent control over the delay) are of order ``h^2`` per sample.
+"""
+
+from __future__ import annotations
+
+from numba.extending import register_jitable
+
+from .._validation import ParameterError
+
+JIT = dict(error_model="numpy")
+
+#: the largest delay a law predicts over (the sensor's own limit)
+MAX_DELAY = 1000
+
+
+def delay_of(value) -> int:
+    """``delay`` checked: a whole number of samples, 0 to :data:`MAX_DELAY`."""
+    if isinstance(value, bool) or not float(value).is_integer() or \
+            not 0 <= value <= MAX_DELAY:
+        raise ParameterError("delay", f"must be a whole number of samples, 0 to {MAX_DELAY} "
+                             "(the [sensor] delay the law predicts over)", value)
+    return int(value)
+
+
+@register_jitable(**JIT)
+def predicted(c, i, l, s, off, d, beta):
+    """``S~ = s - beta * (u_{k-1} + ... + u_{k-d})`` for joint i, lane l."""
+    pending = 0.0 * s
+    for j in range(d):
+        pending = pending + c.st[off + j * c.n + i, l]
+    return s - beta * pending
+
+
+@register_jitable(**JIT)
+def remember(c, i, l, u, off, d):
+    """Shift joint i's pending robust terms by one sample, ``u`` (this sample's) first."""
+    if d > 0:
+        for j in range(d - 1, 0, -1):
+            c.sn[off + j * c.n + i, l] = c.st[off + (j - 1) * c.n + i, l]
+        c.sn[off + i, l] = u
+
+
+@register_jitable(**JIT)
+def zoh_gain(h, lam):
+    """``beta = h (1 + lam h / 2)``: how far one period of held acceleration moves
+    ``S = lam e + ed`` (``e_{k+1} = e_k + h ed_k + h^2/2 edd``, ``ed_{k+1} = ed_k + h edd``
+    give ``S_{k+1} = S_k + lam h ed_k + beta edd``)."""
+    return h * (1.0 + 0.5 * lam * h)
