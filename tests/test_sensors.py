@@ -6,6 +6,8 @@ speed limit bounds the joint's speed)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -14,6 +16,8 @@ from ltsmc import simulate
 from ltsmc._validation import ParameterError
 from ltsmc.actuators import PUMA560_PEAK_TORQUE, Actuator
 from ltsmc.controllers import SMC
+from ltsmc.controllers.smc import smc_law_n
+from numba.extending import register_jitable
 from ltsmc.engine import actuate, delay_command, sense
 from ltsmc.experiments.scenario import parse_scenario
 from ltsmc.disturbances import MeasurementNoise
@@ -22,17 +26,30 @@ from ltsmc.sensors import Sensor
 KW = dict(duration=2.0, batch=2)
 
 
-def _sense_series(sen: Sensor, q: np.ndarray, qd: np.ndarray, dt: float):
-    """Feed one joint's q[k], qd[k] through ``engine.sense``; return the measured series."""
-    mode, step, fa, _ = sen.arrays(dt)
+@register_jitable(error_model="numpy")
+def _probe_law(c, g, m, d, lanes):
+    """SMC's law, and the velocity the law was given into ``d.v``."""
+    smc_law_n(c, g, m, d, lanes)
+    for i in range(c.n):
+        for l in lanes:
+            d.v[i, l] = c.qd[i, l]
+
+
+def _sense_series(sen: Sensor, q: np.ndarray, qd: np.ndarray, dt: float, noise=None):
+    """Feed one joint's q[k], qd[k] (plus the position noise ``noise[k]``) through
+    ``engine.sense``; return the measured series."""
+    mode, step, par, _ = sen.arrays(dt)
     n = sen.joints
     Q, QD = np.zeros((n, 1)), np.zeros((n, 1))
-    qm, qdm, qp, vf = (np.zeros((n, 1)) for _ in range(4))
+    qm, qdm, qp = (np.zeros((n, 1)) for _ in range(3))
+    vf = np.zeros((4 * n, 1))
     nz = np.zeros((2 * n, 1))
     out_q, out_v = [], []
     for k in range(q.size):
         Q[:, 0], QD[:, 0] = q[k], qd[k]
-        sense(mode, Q, QD, nz, qm, qdm, qp, vf, step, fa, dt, k == 0, n, slice(None))
+        if noise is not None:
+            nz[0, 0] = noise[k]
+        sense(mode, Q, QD, nz, qm, qdm, qp, vf, step, par, dt, k == 0, n, slice(None))
         out_q.append(qm[0, 0])
         out_v.append(qdm[0, 0])
     return np.array(out_q), np.array(out_v)
@@ -94,6 +111,142 @@ def test_the_speed_limit_is_a_torque_speed_line():
         actuate(mode, np.array([[c]]), A, lim, step, alpha, vmax, np.array([[w]]), False,
                 slice(None))
         assert A[0, 0] == pytest.approx(want, abs=1e-12), (w, c)
+
+
+# ------------------------------------------------------------- Levant's differentiator
+def _levant(q, qd0, h, L, order, taylor=True):
+    """Levant's differentiator written out here from its equations (``ltsmc.sensors``),
+    independently of the engine: the velocity it gives at each sample; ``taylor=False``
+    drops Livne & Levant's term h^2/2 z2 (the broken variant)."""
+    if order == 1:
+        c0, c1 = 1.5 * math.sqrt(L), 1.1 * L
+    else:
+        c0, c1, c2 = 2.0 * L ** (1 / 3), 1.5 * math.sqrt(2.0) * L ** (2 / 3), 1.1 * L
+    z0, z1, z2, out = q[0], qd0, 0.0, []
+    for x in q:
+        out.append(z1)
+        s = z0 - x
+        sg = float(np.sign(s))
+        if order == 1:
+            z0, z1 = z0 + h * (z1 - c0 * math.sqrt(abs(s)) * sg), z1 - h * c1 * sg
+        else:
+            t = abs(s) ** (1 / 3)
+            z0, z1, z2 = (z0 + h * (z1 - c0 * (t * t) * sg) + taylor * 0.5 * h * h * z2,
+                          z1 + h * (z2 - c1 * t * sg), z2 - h * c2 * sg)
+    return np.array(out)
+
+
+def _sine(h, seconds=6.0):
+    """q = 0.5 sin 2t sampled every h: its acceleration is within 2 rad/s^2, its jerk
+    within 4 rad/s^3."""
+    t = np.arange(int(round(seconds / h))) * h
+    return 0.5 * np.sin(2.0 * t), np.cos(2.0 * t)
+
+
+def _levant_sensor(order, L):
+    return Sensor(velocity="levant", velocity_lipschitz=L, velocity_order=order, joints=1)
+
+
+@pytest.mark.parametrize("order,L", [(1, 4.0), (2, 8.0)])
+def test_the_engines_levant_is_its_equations(order, L):
+    h = 1e-3
+    q, qd = _sine(h, 2.0)
+    _, v = _sense_series(_levant_sensor(order, L), q, qd, h)
+    np.testing.assert_allclose(v, _levant(q, qd[0], h, L, order), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("order,expected", [(1, 2.0), (2, 4.0)])
+def test_levants_sampled_accuracy_is_of_order_h_to_the_order(order, expected):
+    """Exact samples of a signal whose derivative of order ``order + 1`` is within L: after
+    convergence the velocity error is O(h^order) (Levant 2003; Livne & Levant 2014), so
+    halving h divides it by 2 (first order) or 4 (second); without the Taylor term the
+    second order's falls back to O(h) (the broken variant)."""
+    L = 4.0 * order
+    errs, broken = [], []
+    for h in (2e-3, 1e-3, 5e-4):
+        q, qd = _sine(h)
+        keep = slice(int(2.0 / h), None)
+        _, v = _sense_series(_levant_sensor(order, L), q, qd, h)
+        errs.append(np.abs(v[keep] - qd[keep]).max())
+        broken.append(np.abs(_levant(q, qd[0], h, L, order, taylor=False)[keep]
+                             - qd[keep]).max())
+    ratios = np.array(errs[:-1]) / np.array(errs[1:])
+    np.testing.assert_allclose(ratios, expected, rtol=0.1)
+    if order == 2:
+        assert np.all(np.array(broken[:-1]) / np.array(broken[1:]) < 2.5)
+        assert broken[-1] > 20 * errs[-1]
+
+
+def test_levants_error_grows_with_the_noise_as_its_theory_and_the_differences_linearly():
+    """Bounded noise eps on the position: the difference's velocity error grows as eps /
+    h (exponent 1), the first-order differentiator's as eps^(1/2), the second order's as
+    eps^(2/3) (Levant 1998, 2003); measured as the slope of log(max error) over log eps
+    for eps = 1e-3 .. 1e-1 rad (the maximum over one noise sequence approaches the
+    worst case from below: the slopes run a little under the theory's)."""
+    h = 1e-3
+    q, qd = _sine(h)
+    u = np.random.default_rng(0).uniform(-1.0, 1.0, q.size)
+    eps = np.array([1e-3, 1e-2, 1e-1])
+
+    def slope(sen):
+        err = [np.abs(_sense_series(sen, q, qd, h, e * u)[1][2000:] - qd[2000:]).max()
+               for e in eps]
+        return np.polyfit(np.log(eps), np.log(err), 1)[0]
+    assert 0.95 < slope(Sensor(velocity="difference", joints=1)) < 1.05
+    assert 0.35 < slope(_levant_sensor(1, 4.0)) < 0.55
+    assert 0.5 < slope(_levant_sensor(2, 8.0)) < 0.72
+
+
+@dataclass(frozen=True)
+class _Probe(SMC):
+    """SMC that also records the velocity it is given (diagnostic ``v``)."""
+
+    law_n = staticmethod(_probe_law)
+    diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"), ("v", "n"))
+
+
+def test_levant_on_the_shipped_encoder_estimates_the_velocity_better_than_the_difference():
+    """In the loop (the paper's PUMA under SMC, a step, 18-bit encoders, one sample of
+    delay): the second-order differentiator (L = 300 rad/s^3) gives the velocity with a
+    fifth to two thirds of the difference's rms error (measured: 0.24, 0.19, 0.63), and a
+    smaller largest error than the difference filtered at 20 Hz."""
+    from ltsmc.references import Step
+
+    def error(**sensor):
+        sen = Sensor(encoder_counts=2 ** 18, delay=1, **sensor)
+        tr = simulate(_Probe(), Step(final=(1.0, 0.5, 0.5), time=0.5), duration=3.0,
+                      sensor=sen, metrics=False)
+        return tr.diagnostics["v"][0] - tr.qd[0]
+    lev = error(velocity="levant", velocity_lipschitz=300.0, velocity_order=2)
+    diff = error(velocity="difference")
+    low = error(velocity="difference", velocity_cutoff=20.0)
+
+    def rms(e):
+        return np.sqrt((e ** 2).mean(0))
+    assert np.all(rms(lev) < 0.7 * rms(diff)), (rms(lev), rms(diff))
+    assert np.all(np.abs(lev).max(0) < np.abs(low).max(0))
+
+
+@pytest.mark.parametrize("arm", ["puma", "puma560-6", "panda"])
+def test_both_engines_agree_with_levants_differentiator(arm):
+    from ltsmc.references import Step
+    from ltsmc.arms import load
+    order = 2 if arm == "puma560-6" else 1
+    if arm == "puma":
+        plant, ctrl, ref = None, SMC(), Step(final=0.5, time=0.1)
+    else:
+        plant = load(arm)
+        ctrl = SMC(model=plant)
+        lo, hi = np.array([link.qlim for link in plant.description.links]).T
+        mid = (lo + hi) / 2
+        ref = Step(initial=tuple(mid), final=tuple(mid + 0.1), time=0.1, joints=plant.n)
+    sen = Sensor(encoder_counts=2 ** 18, velocity="levant", velocity_lipschitz=50.0 * order,
+                 velocity_order=order, velocity_cutoff=100.0, joints=ctrl.n)
+    runs = [simulate(ctrl, ref, None, plant, sensor=sen, engine_name=e, duration=0.3,
+                     batch=2, metrics=False) for e in ("reference", "fast")]
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+    np.testing.assert_array_equal(runs[0].tau, runs[1].tau)
+    assert runs[1].info["sensor"]["velocity_order"] == order
 
 
 @pytest.mark.parametrize("arm", ["puma", "planar-2"])
@@ -170,6 +323,11 @@ def test_the_speed_limit_bounds_the_waist_on_a_fast_step():
     ({"delay": 1.5}, "sensor.delay"),
     ({"delay": -1}, "sensor.delay"),
     ({"lag": 1}, "sensor.lag"),
+    ({"velocity": "levant"}, "sensor.velocity_lipschitz"),
+    ({"velocity": "levant", "velocity_lipschitz": 0.0}, "sensor.velocity_lipschitz"),
+    ({"velocity": "levant", "velocity_lipschitz": 5.0, "velocity_order": 3},
+     "sensor.velocity_order"),
+    ({"velocity_lipschitz": 5.0}, "sensor.velocity_lipschitz"),
 ])
 def test_bad_sensor_keys_name_the_key(table, key):
     with pytest.raises(ParameterError) as err:

@@ -24,6 +24,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from ._validation import ParameterError
+from .controllers.interface import power
 from .models._puma560_formulas import forward_dynamics
 
 class NotCompiledError(ParameterError):
@@ -78,12 +79,14 @@ def actuate(mode, C, A, lim, step, alpha, vmax, W, first, l):
 
 
 @register_jitable(error_model="numpy")
-def sense(mode, q, qd, nz, qm, qdm, qprev, vf, qstep, fa, dt, first, n, l):
+def sense(mode, q, qd, nz, qm, qdm, qprev, vf, qstep, par, dt, first, n, l):
     """What the controller measures (``ltsmc.sensors``, mode bits QUANT 1, DIFF 2, FILTER
-    4): from the arm's ``q, qd`` and the noise ``nz`` (rows ``0..n-1`` on q, ``n..2n-1`` on
-    qd), the measured ``qm, qdm`` of lane ``l``; ``qprev`` the previous measured q, ``vf``
-    the filter's state (both updated); ``qstep`` the encoder step, ``fa`` the filter factor
-    per joint (1: no filter on that joint)."""
+    4, LEVANT 8, LEVANT2 16): from the arm's ``q, qd`` and the noise ``nz`` (rows
+    ``0..n-1`` on q, ``n..2n-1`` on qd), the measured ``qm, qdm`` of lane ``l``; ``qprev``
+    the previous measured q, ``vf (4 n)`` the filter's state and the differentiator's
+    ``z0, z1, z2`` (all updated); ``qstep`` the encoder step, ``par`` the filter factor
+    per joint (1: no filter on that joint) and the differentiator's coefficients
+    (``Sensor.arrays``)."""
     for i in range(n):
         x = q[i, l]
         if mode & 1:
@@ -93,13 +96,43 @@ def sense(mode, q, qd, nz, qm, qdm, qprev, vf, qstep, fa, dt, first, n, l):
             v = (x - qprev[i, l]) / dt
         else:
             v = qd[i, l] + nz[n + i, l]
+        if mode & 24:
+            v = levant(mode, vf, x, v, par, dt, first, n, i, l)
         if mode & 4:
-            if not first and fa[i] < 1.0:
-                v = vf[i, l] + fa[i] * (v - vf[i, l])
+            if not first and par[i] < 1.0:
+                v = vf[i, l] + par[i] * (v - vf[i, l])
             vf[i, l] = v
         qprev[i, l] = x
         qm[i, l] = x
         qdm[i, l] = v
+
+
+@register_jitable(error_model="numpy")
+def levant(mode, vf, x, v, par, h, first, n, i, l):
+    """Levant's differentiator of joint i's measured position ``x`` (``ltsmc.sensors``):
+    returns its velocity estimate ``z1`` for this sample and steps ``z0, z1, z2`` (rows
+    ``n + i``, ``2 n + i``, ``3 n + i`` of ``vf``) with ``x``; ``v`` starts ``z1`` at the
+    first sample."""
+    if first:
+        vf[n + i, l] = x
+        vf[2 * n + i, l] = v
+        vf[3 * n + i, l] = 0.0 * x
+    z0 = 1.0 * vf[n + i, l]            # copies (in numpy a row is a view), exact
+    z1 = 1.0 * vf[2 * n + i, l]
+    s = z0 - x
+    sg = np.sign(s)
+    a = np.abs(s)
+    c0, c1 = par[n + i], par[2 * n + i]
+    if mode & 16:
+        z2 = 1.0 * vf[3 * n + i, l]
+        t = power(a, 1.0 / 3.0)
+        vf[n + i, l] = z0 + h * (z1 - c0 * (t * t) * sg) + 0.5 * h * h * z2
+        vf[2 * n + i, l] = z1 + h * (z2 - c1 * t * sg)
+        vf[3 * n + i, l] = z2 - h * par[3 * n + i] * sg
+    else:
+        vf[n + i, l] = z0 + h * (z1 - c0 * np.sqrt(a) * sg)
+        vf[2 * n + i, l] = z1 - h * c1 * sg
+    return z1
 
 
 @register_jitable(error_model="numpy")
@@ -272,7 +305,7 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     ``(mode, encoder step, filter factor, delay)`` (``sense``, ``delay_command``).
     Outputs as :func:`run_reference`."""
     act_mode, act_lim, act_step, act_alpha, act_vmax = act
-    sens_mode, sens_step, sens_fa, delay = sens
+    sens_mode, sens_step, sens_par, delay = sens
     n_runs = q0.shape[0]
     n_samples = R.shape[0]
     g = G.T
@@ -287,7 +320,8 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     n_meas = meas.shape[1]
     lanes = slice(None)
     if sens_mode:
-        qm, qdm, qprev, vf = (np.zeros((n, n_runs)) for _ in range(4))
+        qm, qdm, qprev = (np.zeros((n, n_runs)) for _ in range(3))
+        vf = np.zeros((4 * n, n_runs))
     cmd = tau
     if delay:
         DB = np.empty((delay + 1, n, n_runs))
@@ -295,7 +329,7 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     for k in range(n_samples):
         m = meas[:, k if n_meas > 1 else 0, :].T
         if sens_mode:
-            sense(sens_mode, q, qd, m, qm, qdm, qprev, vf, sens_step, sens_fa, dt, k == 0,
+            sense(sens_mode, q, qd, m, qm, qdm, qprev, vf, sens_step, sens_par, dt, k == 0,
                   n, lanes)
             seen = (qm, qdm)
         else:

@@ -51,7 +51,7 @@ def is_shipped(controller) -> bool:
 
 def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt, substeps,
                   rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, act_mode,
-                  act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step, sens_fa,
+                  act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step, sens_par,
                   delay, TAUC, fr) -> None:
     """Reference execution for an n-joint arm: Python over time, numpy over the batch.
 
@@ -77,7 +77,7 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     engine.reference_loop(law, o, G, nm, n, R_, RD, RDD, noise, meas, ratio, dt, rec_every,
                           q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, advance,
                           (act_mode, act_lim, act_step, act_alpha, act_vmax), TAUC,
-                          (sens_mode, sens_step, sens_fa, delay))
+                          (sens_mode, sens_step, sens_par, delay))
 
 
 LANES = engine.LANES   # runs per block of the arm kernel (lanes of the block buffer)
@@ -132,7 +132,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
     def core_loop(o, G, ph, P, R_, RD, RDD, noise, meas, ratio, dt,
                   substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
                   act_mode, act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step,
-                  sens_fa, delay, TAUC, fr, mk, my0, mdy, k_last,
+                  sens_par, delay, TAUC, fr, mk, my0, mdy, k_last,
                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, lo, hi, law,
                   ops, plant):
         """Runs ``lo..hi-1`` in blocks: simulate, record every ``rec_every`` samples (0:
@@ -181,7 +181,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         ns_ = n if sens_mode != 0 else 0
         NZ = np.zeros((2 * ns_, LW))
         QP = np.zeros((ns_, LW))
-        VF = np.zeros((ns_, LW))
+        VF = np.zeros((4 * ns_, LW))
         DB = np.zeros((delay + 1 if delay > 0 else 0, n, LW))
         o0, o1, o2, o3, o4 = o
         pr = units.addr_of(R_)
@@ -223,7 +223,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                         for i in range(2 * n):
                             NZ[i, l] = meas[b, km, i]
                         engine.sense(sens_mode, q, qd, NZ, qm, qdm, QP, VF, sens_step,
-                                     sens_fa, dt, k == 0, n, l)
+                                     sens_par, dt, k == 0, n, l)
                 rec_now = rec_every > 0 and k % rec_every == 0
                 diag = rec_now
                 for j in range(n):

@@ -159,9 +159,9 @@ def checked_sensor(sensor, n: int, measurement=None):
     from .sensors import Sensor
     sen = _checked("sensor", sensor, Sensor, n)
     qd_std = getattr(measurement, "qd_std", ())
-    if sen.velocity == "difference" and any(x > 0 for x in qd_std):
-        raise ParameterError("measurement.qd_std", 'must be 0 with sensor.velocity = '
-                             '"difference" (the velocity is computed from the measured '
+    if sen.velocity in ("difference", "levant") and any(x > 0 for x in qd_std):
+        raise ParameterError("measurement.qd_std", f'must be 0 with sensor.velocity = '
+                             f'"{sen.velocity}" (the velocity is computed from the measured '
                              'positions, whose noise is measurement.q_std)', list(qd_std))
     return sen
 

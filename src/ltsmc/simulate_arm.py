@@ -122,7 +122,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         si.runs, si.t_all, si.R, si.RD, si.RDD, si.ratio, si.streams, si.noise, si.meas)
     n_runs = runs_arr.size
     act_mode, act_lim, act_step, act_alpha, act_vmax = act.arrays(control_dt)
-    sens_mode, sens_step, sens_fa, delay = sen.arrays(control_dt)
+    sens_mode, sens_step, sens_par, delay = sen.arrays(control_dt)
     if explicit:
         from .run_inputs import puma_plant_params
         P = np.ascontiguousarray(puma_plant_params(controller, plant, uncertainty or
@@ -216,7 +216,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
         return (Pc, mdh, n, R, RD, RDD, noise[cut], meas[cut], ratio, float(control_dt),
                 substeps, rec, q0[cut], qd0[cut], st0[cut], float(q_max), float(qd_max), Q,
                 QD, TAU, D, DG, fail, int(act_mode), act_lim, act_step, act_alpha, act_vmax,
-                int(sens_mode), sens_step, sens_fa, int(delay), TAUC, fr)
+                int(sens_mode), sens_step, sens_par, int(delay), TAUC, fr)
 
     if engine_name in ("fast", "fused"):
         width = engine.block_width(n_runs) if lanes is None else lanes

@@ -252,14 +252,16 @@ def _uncertainty(t: dict) -> tuple[Uncertainty, dict]:
 
 def _sensor(t: dict, n_joints: int = 3):
     """``[sensor]``: ``encoder_counts`` (per joint revolution), ``velocity = "exact" |
-    "difference"``, ``velocity_cutoff`` (Hz, 0: none), ``delay`` (samples); absent: exact
-    and immediate (``ltsmc.sensors``)."""
+    "difference" | "levant"`` (with ``velocity_lipschitz`` per joint and
+    ``velocity_order``), ``velocity_cutoff`` (Hz, 0: none), ``delay`` (samples); absent:
+    exact and immediate (``ltsmc.sensors``)."""
     from ..sensors import Sensor
     if not t:
         return None, {}
-    _check_keys("sensor", t, {"encoder_counts", "velocity", "velocity_cutoff", "delay"})
-    sen = Sensor(joints=n_joints, **{k: t[k] for k in ("encoder_counts", "velocity",
-                                                        "velocity_cutoff", "delay") if k in t})
+    keys = ("encoder_counts", "velocity", "velocity_cutoff", "delay", "velocity_lipschitz",
+            "velocity_order")
+    _check_keys("sensor", t, set(keys))
+    sen = Sensor(joints=n_joints, **{k: t[k] for k in keys if k in t})
     return sen, sen.describe()
 
 
