@@ -314,6 +314,10 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     st = st0.T.copy()
     tau = np.empty((n, n_runs))
     applied = np.empty((n, n_runs))
+    ta = np.zeros((n, n_runs))       # the torque applied over the previous sample
+    lim = np.full((n, n_runs), np.inf)
+    if act_mode & 1:
+        lim[:] = np.asarray(act_lim, dtype=np.float64)[:, None]
     rec_cmd = TAUC is not None and TAUC.shape[1] > 0
     dg = np.empty((DG.shape[2], n_runs))
     alive = np.ones(n_runs, dtype=bool)
@@ -335,7 +339,8 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
         else:
             seen = (q + m[:n], qd + m[n:])
         sn = st.copy()
-        law(o, g, nominal, dt, *seen, R[k], RD[k], RDD[k], st, sn, tau, dg, lanes, True)
+        law(o, g, nominal, dt, *seen, R[k], RD[k], RDD[k], st, sn, tau, dg, lanes, True,
+            ta, lim)
         st = sn
         if delay:
             delay_command(DB, tau, cmd, k, delay, n, lanes)
@@ -345,6 +350,7 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
             u = applied
         else:
             u = cmd
+        ta[:] = u
         d = noise[:, k // ratio, :].T
         if rec_every > 0 and k % rec_every == 0:
             row = k // rec_every

@@ -168,6 +168,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         ta = WS[o_x + 5 * n:o_x + 6 * n]
         u = WS[o_x + 6 * n:o_x + 7 * n]
         TC = WS[o_x + 7 * n:o_x + 8 * n]
+        LIM = WS[o_x + 8 * n:o_x + 9 * n]      # the drive's limit, as the law sees it
         K = WS[o_k:o_k + 10 * n].reshape((10, n, LW))
         Wp = WS[o_pw:o_pw + NW * n].reshape((NW, n, LW))
         Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
@@ -206,6 +207,8 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                     st[j, l] = st0[b, j]
                 for i in range(n):
                     PHIb[i, l] = phi[b if phi.shape[0] > 1 else 0, i]
+                    ta[i, l] = 0.0
+                    LIM[i, l] = act_lim[i] if sat_on else np.inf
                 alive[l] = l < nl
             ML.reset_lanes(FA, IA, n, nl)
             n_alive = nl

@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import ParameterError, per_joint, positive
+from .._validation import ParameterError, per_joint, positive, choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
@@ -39,7 +39,8 @@ def adaptive_smc_law_n(c, g, m, d, lanes):
             grow = a_s > phi              # dead zone: adapt only outside the boundary layer
             k_prev = c.st[i, l]
             k = k_prev + grow * (np.minimum(k_prev + g.gamma[i, l] * a_s * c.dt,
-                                            g.K_max[i, l]) - k_prev)
+                                            g.K_max[i, l]) - k_prev) * li.kept(
+                c.o[0], c, i, l, s)                      # a larger K pushes along S
             c.sn[i, l] = k
             m.S[i, l] = s
             m.A[i, l] = c.rdd[i] + lam * ed
@@ -66,6 +67,7 @@ class AdaptiveSMC(Controller):
     phi: tuple[float, float, float] = (0.1, 0.1, 0.1)
     K0: tuple[float, float, float] = (10.0, 10.0, 10.0)
     K_max: tuple[float, float, float] = (200.0, 200.0, 200.0)
+    anti_windup: str = "conditional"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     #: the gains vector, in order (the law functions index it with these widths)
@@ -93,6 +95,7 @@ class AdaptiveSMC(Controller):
 
 
     def __post_init__(self) -> None:
+        choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
         self._resolve_joint_defaults("adaptive-smc")
         for name in ("lam", "gamma", "phi", "K0", "K_max"):
             object.__setattr__(self, name, per_joint(name, getattr(self, name), positive,
@@ -109,3 +112,5 @@ class AdaptiveSMC(Controller):
         return np.ascontiguousarray(np.asarray(gains)[:, _K0 * n:(_K0 + 1) * n],
                                     dtype=np.float64)
 
+    def options(self) -> tuple[int, ...]:
+        return (li.ANTI_WINDUP[self.anti_windup],)

@@ -25,6 +25,7 @@ from typing import ClassVar
 
 from numba.extending import register_jitable
 
+from .._validation import choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
@@ -47,7 +48,7 @@ def dob_smc_law_n(c, g, m, d, lanes):
             z = (1.0 - first) * c.st[i, l] - first * obs * s
             est = z + obs * s
             sw = g.K_a[i, l] * li.switch(li.SAT, s, g.phi[i, l], False)
-            c.sn[i, l] = z + obs * sw * c.dt               # L (v - delta^) = L sw
+            c.sn[i, l] = z + li.unwound(c.o[0], c, i, l, obs * sw * c.dt)  # L (v - delta^)
             m.S[i, l] = s
             m.A[i, l] = c.rdd[i] + lam * ed
             m.RB[i, l] = est + sw
@@ -65,6 +66,7 @@ class DOBSMC(Controller):
     K_a: tuple[float, ...] = (10.0, 10.0, 10.0)
     phi: tuple[float, ...] = (0.05, 0.05, 0.05)
     L: tuple[float, ...] = (20.0, 20.0, 20.0)
+    anti_windup: str = "conditional"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     gains: ClassVar = (("lam", "n"), ("K_a", "n"), ("phi", "n"), ("L", "n"))
@@ -87,4 +89,8 @@ class DOBSMC(Controller):
 
 
     def __post_init__(self) -> None:
+        choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
         self.validate_gains("dob-smc", positive=("lam", "K_a", "phi", "L"))
+
+    def options(self) -> tuple[int, ...]:
+        return (li.ANTI_WINDUP[self.anti_windup],)

@@ -35,13 +35,14 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
+from .._validation import choice
 from ..models import Puma560
 from . import _discrete as dz
 from . import _sliding as sl
 from . import interface as li
 from .base import Controller
 
-_DELAY = 0                        # option: samples predicted over
+_DELAY, _AW = 0, 1                # options: samples predicted over, anti-windup
 
 
 @register_jitable(**sl.JIT)
@@ -63,7 +64,7 @@ def implicit_super_twisting_law_n(c, g, m, d, lanes):
             zeta = np.minimum(np.maximum(w / k2h2, -1.0), 1.0)
             k1h = k1 * h
             root = 0.5 * (np.sqrt(k1h * k1h + 4.0 * np.maximum(np.abs(w) - k2h2, 0.0)) - k1h)
-            z = z0 + g.k2[i, l] * h * zeta
+            z = z0 + li.unwound(c.o[_AW], c, i, l, g.k2[i, l] * h * zeta)
             v = k1 * root * zeta + z
             c.sn[i, l] = z
             dz.remember(c, i, l, v, c.n, delay)
@@ -84,6 +85,7 @@ class ImplicitSuperTwisting(Controller):
     k1: tuple[float, ...] = (1.5 * math.sqrt(10.0),) * 3
     k2: tuple[float, ...] = (11.0, 11.0, 11.0)
     delay: int = 0
+    anti_windup: str = "conditional"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     gains: ClassVar = (("lam", "n"), ("k1", "n"), ("k2", "n"))
@@ -103,6 +105,7 @@ class ImplicitSuperTwisting(Controller):
         "k2": sl.log_range(0.1, 1000.0)}
 
     def __post_init__(self) -> None:
+        choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
         self.validate_gains("implicit-super-twisting", positive=("lam", "k1", "k2"))
         object.__setattr__(self, "delay", dz.delay_of(self.delay))
 
@@ -111,7 +114,7 @@ class ImplicitSuperTwisting(Controller):
         return {"delay": delay}
 
     def options(self) -> tuple[int, ...]:
-        return (self.delay,)
+        return (self.delay, li.ANTI_WINDUP[self.anti_windup])
 
     def state_width(self) -> int:
         return (1 + self.delay) * self.n

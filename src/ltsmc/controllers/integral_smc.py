@@ -21,6 +21,7 @@ from typing import ClassVar
 
 from numba.extending import register_jitable
 
+from .._validation import choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
@@ -39,7 +40,8 @@ def integral_smc_law_n(c, g, m, d, lanes):
             ed = c.rd[i] - c.qd[i, l]
             z = (1.0 - first) * c.st[i, l] - first * ed
             s = ed + z
-            c.sn[i, l] = z + (g.Kp[i, l] * e + g.Kd[i, l] * ed) * c.dt
+            c.sn[i, l] = z + li.unwound(c.o[0], c, i, l,
+                                        (g.Kp[i, l] * e + g.Kd[i, l] * ed) * c.dt)
             m.S[i, l] = s
             m.A[i, l] = c.rdd[i] + g.Kd[i, l] * ed + g.Kp[i, l] * e
             m.RB[i, l] = g.K_a[i, l] * li.switch(li.SAT, s, g.phi[i, l], False)
@@ -56,6 +58,7 @@ class IntegralSMC(Controller):
     Kd: tuple[float, ...] = (20.0, 20.0, 20.0)
     K_a: tuple[float, ...] = (20.0, 20.0, 20.0)
     phi: tuple[float, ...] = (0.05, 0.05, 0.05)
+    anti_windup: str = "conditional"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     gains: ClassVar = (("Kp", "n"), ("Kd", "n"), ("K_a", "n"), ("phi", "n"))
@@ -76,4 +79,8 @@ class IntegralSMC(Controller):
 
 
     def __post_init__(self) -> None:
+        choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
         self.validate_gains("integral-smc", positive=("Kp", "Kd", "K_a", "phi"))
+
+    def options(self) -> tuple[int, ...]:
+        return (li.ANTI_WINDUP[self.anti_windup],)

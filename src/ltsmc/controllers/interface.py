@@ -6,7 +6,9 @@ controller class's ``law_n``.  It reads
 * ``c``, a :class:`Context`: ``c.n`` joints, ``c.dt`` the control period, ``c.o`` the
   law's discrete options (ints, :meth:`Controller.options`), the measured ``c.q[i, l]``,
   ``c.qd[i, l]``, the reference ``c.r[i]``, ``c.rd[i]``, ``c.rdd[i]``, the law's state
-  ``c.st[j, l]``; it writes the new state ``c.sn[j, l]`` and the torque ``c.tau[i, l]``;
+  ``c.st[j, l]``, the torque the drive applied over the previous sample ``c.ta[i, l]``
+  and the drive's torque limit ``c.lim[i, l]`` (inf: none); it writes the new state
+  ``c.sn[j, l]`` and the torque ``c.tau[i, l]``;
 * ``g``, the gains by the names the class declares in ``gains`` (``g.lam[i, l]``; a
   gain of width 1 is ``g.K_alpha[0, l]``);
 * ``m``, the controller's nominal model (a :class:`Model` workspace) through the calls
@@ -45,7 +47,7 @@ from ..arms import _rbd as R
 from ..models import _puma560_formulas as F
 
 __all__ = ["Context", "Model", "SIGN", "SAT", "TANH", "EXPLICIT", "switch", "power",
-           "integrate_error", "model_torque", "mass_matrix", "lyapunov", "lyapunov_output",
+           "integrate_error", "unwound", "kept", "ANTI_WINDUP", "model_torque", "mass_matrix", "lyapunov", "lyapunov_output",
            "sliding_output",
            "named_rows", "is_lanes_law", "nominal", "friction_flag"]
 
@@ -73,6 +75,11 @@ class Context(NamedTuple):
     tau: np.ndarray         # (n, lanes) torque, N m (write)
     allow_tanh: bool        # whether tanh may be reached (see ``switch``)
     diagnose: bool = True   # whether this sample's diagnostics are read (see below)
+    ta: np.ndarray = None   # (n, lanes) torque the drive applied over the previous
+    #                         sample, N m (zeros at the first): what anti-windup and
+    #                         time-delay estimation pair with the measured motion
+    lim: np.ndarray = None  # (n, lanes) the drive's torque limit the law knows, N m
+    #                         (inf: none), from [actuator] torque_limit
 
 
 class Model(NamedTuple):
@@ -126,6 +133,32 @@ def integrate_error(code, i_prev, e, dt):
     if code == 1:
         return i_prev + e
     return i_prev + e * dt
+
+
+#: the anti-windup rules by name (a law's ``anti_windup`` option, :func:`unwound`)
+ANTI_WINDUP = {"none": 0, "conditional": 1}
+
+
+@register_jitable(**JIT)
+def kept(code, c, i, l, direction):
+    """The anti-windup rule ``code`` for an integrator of joint i whose step pushes the
+    torque in the sign of ``direction``: 1.0 to integrate, 0.0 to hold.
+    ``ANTI_WINDUP["none"]`` always integrates; ``"conditional"`` (conditional
+    integration) holds when the drive held the previous sample's torque at its limit
+    (``|ta| >= lim``) and the step would push it further that way.  Multiplying a step
+    by 1.0 leaves its bits, so without a limit a law computes exactly what it did
+    without the rule."""
+    if code == 0:
+        return 1.0 + 0.0 * direction
+    hold = (np.abs(c.ta[i, l]) >= c.lim[i, l]) * (direction * c.ta[i, l] > 0.0)
+    return 1.0 - hold
+
+
+@register_jitable(**JIT)
+def unwound(code, c, i, l, delta):
+    """An integrator's step ``delta`` that pushes the torque in its own sign, under the
+    anti-windup rule ``code`` (:func:`kept`): ``delta`` or 0."""
+    return delta * kept(code, c, i, l, delta)
 
 
 @register_jitable(**JIT)
@@ -335,15 +368,23 @@ def law_layouts(controller) -> tuple[tuple, tuple]:
 def positional(law, layouts: tuple[tuple, tuple]):
     """A law of this interface as a function of the older positional form ``(o, g, nm, dt,
     q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh)``, for the numpy loops (``l`` is
-    ``slice(None)``); a law already in that form is returned as it is."""
+    ``slice(None)``), and two optional last arguments ``ta, lim`` (the previous applied
+    torque and the drive's limit, :class:`Context`; zeros and inf when left out); a law
+    already in the older form is called without them."""
     if not is_lanes_law(law):
-        return law
+        def older(*args, ta=None, lim=None):
+            law(*args)
+        return older
     make_g = named_rows("Gains", layouts[0])[1]
     make_d = named_rows("Diagnostics", layouts[1])[1]
     fn = getattr(law, "py_func", law)
 
-    def run(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh):
-        c = Context(int(nm[1]), dt, tuple(o), q, qd, r, rd, rdd, st, sn, tau, allow_tanh)
+    def run(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh, ta=None,
+            lim=None):
+        ta = np.zeros_like(q) if ta is None else ta
+        lim = np.full_like(q, np.inf) if lim is None else lim
+        c = Context(int(nm[1]), dt, tuple(o), q, qd, r, rd, rdd, st, sn, tau, allow_tanh,
+                    True, ta, lim)
         fn(c, make_g(g), Model(*nm), make_d(dg), (l,))
 
     run.__name__ = getattr(fn, "__name__", "law")

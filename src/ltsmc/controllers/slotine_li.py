@@ -46,7 +46,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import ParameterError, finite
+from .._validation import ParameterError, finite, choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
@@ -86,8 +86,9 @@ def slotine_li_law_n(c, g, m, d, lanes):
             lo = g.theta_bounds[0, l]
             hi = g.theta_bounds[1, l]
             rate = g.Gam[i, l] * s * c.dt
-            td = np.minimum(np.maximum(c.st[i, l] + rate * yd, lo), hi)
-            tg = np.minimum(np.maximum(c.st[n + i, l] + rate * yg, lo), hi)
+            keep = li.kept(c.o[0], c, i, l, s)    # a step of theta^ pushes tau along S
+            td = np.minimum(np.maximum(c.st[i, l] + rate * yd * keep, lo), hi)
+            tg = np.minimum(np.maximum(c.st[n + i, l] + rate * yg * keep, lo), hi)
             c.sn[i, l] = td
             c.sn[n + i, l] = tg
             d.Y_d[i, l] = yd
@@ -106,6 +107,7 @@ class SlotineLi(Controller):
     K_d: tuple[float, ...] = (10.0, 10.0, 10.0)
     gamma: tuple[float, ...] = (2.0, 2.0, 2.0)
     theta_bounds: tuple[float, float] = (0.5, 2.0)
+    anti_windup: str = "conditional"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     gains: ClassVar = (("lam", "n"), ("K_D", "n"), ("Gam", "n"), ("theta_bounds", 2))
@@ -137,6 +139,7 @@ class SlotineLi(Controller):
         return tuple(float(k / v) for k, v in zip(self.gamma, self.nominal_mass_diagonal()))
 
     def __post_init__(self) -> None:
+        choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
         self.validate_gains("slotine-li", positive=("lam", "K_d", "gamma"))
         b = self.theta_bounds
         if not isinstance(b, (list, tuple)) or len(b) != 2:
@@ -150,3 +153,6 @@ class SlotineLi(Controller):
     def initial_state(self, batch: int) -> np.ndarray:
         """``theta^(0) = 1``: the nominal model."""
         return np.ones((batch, 2 * self.n))
+
+    def options(self) -> tuple[int, ...]:
+        return (li.ANTI_WINDUP[self.anti_windup],)

@@ -24,7 +24,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import per_joint, positive
+from .._validation import per_joint, positive, choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
@@ -44,7 +44,7 @@ def super_twisting_law_n(c, g, m, d, lanes):
             lam = g.lam[i, l]
             s = lam * e + ed
             sg = np.sign(s)
-            z = c.st[i, l] + g.k2[i, l] * sg * c.dt
+            z = c.st[i, l] + li.unwound(c.o[0], c, i, l, g.k2[i, l] * sg * c.dt)
             v = g.k1[i, l] * np.sqrt(np.abs(s)) * sg + z
             a = c.rdd[i] + lam * ed + v
             c.sn[i, l] = z
@@ -64,6 +64,7 @@ class SuperTwisting(Controller):
     lam: tuple[float, float, float] = (1.0, 6.0, 8.0)
     k1: tuple[float, float, float] = (1.5 * math.sqrt(10.0),) * 3
     k2: tuple[float, float, float] = (11.0, 11.0, 11.0)
+    anti_windup: str = "conditional"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     #: the gains vector, in order (the law functions index it with these widths)
@@ -85,8 +86,11 @@ class SuperTwisting(Controller):
         "k2": sl.log_range(0.1, 1000.0)}
 
     def __post_init__(self) -> None:
+        choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
         self._resolve_joint_defaults("super-twisting")
         for name in ("lam", "k1", "k2"):
             object.__setattr__(self, name, per_joint(name, getattr(self, name), positive,
                                                      n=self.n))
 
+    def options(self) -> tuple[int, ...]:
+        return (li.ANTI_WINDUP[self.anti_windup],)

@@ -26,7 +26,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import between
+from .._validation import between, choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
@@ -46,7 +46,8 @@ def twisting_law_n(c, g, m, d, lanes):
             lam = g.lam[i, l]
             s = lam * e + ed
             ds = (1.0 - first) * (s - c.st[n + i, l]) / c.dt
-            w = c.st[i, l] + g.r1[i, l] * (np.sign(s) + g.rho[i, l] * np.sign(ds)) * c.dt
+            w = c.st[i, l] + li.unwound(
+                c.o[0], c, i, l, g.r1[i, l] * (np.sign(s) + g.rho[i, l] * np.sign(ds)) * c.dt)
             c.sn[i, l] = w
             c.sn[n + i, l] = s
             m.S[i, l] = s
@@ -67,6 +68,7 @@ class Twisting(Controller):
     lam: tuple[float, ...] = (5.0, 5.0, 5.0)
     r1: tuple[float, ...] = (200.0, 200.0, 200.0)
     rho: tuple[float, ...] = (0.5, 0.5, 0.5)
+    anti_windup: str = "conditional"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     gains: ClassVar = (("lam", "n"), ("r1", "n"), ("rho", "n"))
@@ -84,5 +86,9 @@ class Twisting(Controller):
         "rho": {"low": 0.05, "high": 0.95, "per_joint": True}}
 
     def __post_init__(self) -> None:
+        choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
         self.validate_gains("twisting", positive=("lam", "r1"),
                             joints={"rho": between(0.0, 1.0)})
+
+    def options(self) -> tuple[int, ...]:
+        return (li.ANTI_WINDUP[self.anti_windup],)
