@@ -75,11 +75,11 @@ def test_the_lag_is_the_exact_first_order_discretisation():
     C = np.array([[0.0], [0.0], [0.0]])
     A = np.empty((3, 1))
     W = np.zeros((3, 1))
-    actuate(mode, C, A, lim, step, alpha, vmax, W, True, slice(None))
+    actuate(mode, C, A, lim, step, alpha, vmax, W, True, slice(None), np.zeros_like(C))
     C[:] = 10.0
     out = []
     for _ in range(50):
-        actuate(mode, C, A, lim, step, alpha, vmax, W, False, slice(None))
+        actuate(mode, C, A, lim, step, alpha, vmax, W, False, slice(None), np.zeros_like(C))
         out.append(A[0, 0])
     k = np.arange(1, 51)
     np.testing.assert_allclose(out, 10.0 * (1 - np.exp(-k * dt / T)), rtol=1e-12)

@@ -109,7 +109,7 @@ def test_the_speed_limit_is_a_torque_speed_line():
                        (5.0, -3.0, -3.0), (1.0, 2.0, 2.0)]:
         A = np.zeros((1, 1))
         actuate(mode, np.array([[c]]), A, lim, step, alpha, vmax, np.array([[w]]), False,
-                slice(None))
+                slice(None), np.zeros((1, 1)))
         assert A[0, 0] == pytest.approx(want, abs=1e-12), (w, c)
 
 

@@ -53,12 +53,14 @@ def block_width(n_runs: int) -> int:
 
 
 @register_jitable(error_model="numpy")
-def actuate(mode, C, A, lim, step, alpha, vmax, W, first, l):
+def actuate(mode, C, A, lim, step, alpha, vmax, W, first, l, SAT):
     """The applied torque ``A[:, l]`` from the command ``C[:, l]`` (``ltsmc.actuators``):
     rate limit, saturation, the speed limit at the joint speeds ``W[:, l]``, lag, each
     only when its bit is in ``mode``; ``A`` holds the previous applied torque on entry
-    (when ``first``, the first command, saturated).  Lane ``l`` is an int in the compiled
-    engine and ``slice(None)`` in numpy; one row of ``C`` per joint."""
+    (when ``first``, the first command, saturated).  ``SAT[:, l]`` receives the sign of
+    what the drive cut from the command before its lag (+1: from above, -1: from below, 0:
+    nothing): what an anti-windup rule reads (``Context.sat``).  Lane ``l`` is an int in
+    the compiled engine and ``slice(None)`` in numpy; one row of ``C`` per joint."""
     for i in range(C.shape[0]):
         c = C[i, l]
         prev = A[i, l]
@@ -73,6 +75,7 @@ def actuate(mode, C, A, lim, step, alpha, vmax, W, first, l):
             w = W[i, l]
             cut = lim[i] - lim[i] * np.maximum(0.0, 1.0 - np.abs(w) / vmax[i])
             r = np.minimum(np.maximum(r, cut * (w < 0.0) - lim[i]), lim[i] - cut * (w > 0.0))
+        SAT[i, l] = np.sign(c - r)   # +1: the drive cut the command from above, -1: below
         if mode & 4:
             r = prev + alpha[i] * (r - prev)
         A[i, l] = r
@@ -315,6 +318,7 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     tau = np.empty((n, n_runs))
     applied = np.empty((n, n_runs))
     ta = np.zeros((n, n_runs))       # the torque applied over the previous sample
+    sat = np.zeros((n, n_runs))      # and whether the drive cut its command (+1, -1, 0)
     lim = np.full((n, n_runs), np.inf)
     if act_mode & 1:
         lim[:] = np.asarray(act_lim, dtype=np.float64)[:, None]
@@ -340,13 +344,13 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
             seen = (q + m[:n], qd + m[n:])
         sn = st.copy()
         law(o, g, nominal, dt, *seen, R[k], RD[k], RDD[k], st, sn, tau, dg, lanes, True,
-            ta, lim)
+            ta, lim, sat)
         st = sn
         if delay:
             delay_command(DB, tau, cmd, k, delay, n, lanes)
         if act_mode:
             actuate(act_mode, cmd, applied, act_lim, act_step, act_alpha, act_vmax, qd,
-                    k == 0, lanes)
+                    k == 0, lanes, sat)
             u = applied
         else:
             u = cmd

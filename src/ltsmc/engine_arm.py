@@ -169,6 +169,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         u = WS[o_x + 6 * n:o_x + 7 * n]
         TC = WS[o_x + 7 * n:o_x + 8 * n]
         LIM = WS[o_x + 8 * n:o_x + 9 * n]      # the drive's limit, as the law sees it
+        SAT = WS[o_x + 9 * n:o_x + 10 * n]     # what the drive cut (Context.sat)
         K = WS[o_k:o_k + 10 * n].reshape((10, n, LW))
         Wp = WS[o_pw:o_pw + NW * n].reshape((NW, n, LW))
         Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
@@ -208,6 +209,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                 for i in range(n):
                     PHIb[i, l] = phi[b if phi.shape[0] > 1 else 0, i]
                     ta[i, l] = 0.0
+                    SAT[i, l] = 0.0
                     LIM[i, l] = act_lim[i] if sat_on else np.inf
                 alive[l] = l < nl
             ML.reset_lanes(FA, IA, n, nl)
@@ -245,7 +247,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                 if act_mode != 0:
                     for l in lanes:
                         engine.actuate(act_mode, cmd, ta, act_lim, act_step, act_alpha,
-                                       act_vmax, qd, k == 0, l)
+                                       act_vmax, qd, k == 0, l, SAT)
                 else:
                     for i in range(n):
                         for l in lanes:

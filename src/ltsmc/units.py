@@ -159,7 +159,7 @@ def ops_rows(n: int, n_ph: int) -> tuple[int, ...]:
 def core_layout(n: int, n_pa: int, n_ph: int) -> CoreLayout:
     """The block buffer's core rows for an arm of ``n`` joints, ``n_pa`` plant and
     ``n_ph`` nominal parameters."""
-    o_mo = 9 * n                  # the state, measured, torque rows and the limit's
+    o_mo = 10 * n                 # state, measured, torques, the drive's limit and cut
     o_k = o_mo + ops_rows(n, n_ph)[-1]
     o_pw = o_k + 10 * n
     o_pa = o_pw + NW * n + n * n + n

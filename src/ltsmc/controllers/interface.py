@@ -6,8 +6,9 @@ controller class's ``law_n``.  It reads
 * ``c``, a :class:`Context`: ``c.n`` joints, ``c.dt`` the control period, ``c.o`` the
   law's discrete options (ints, :meth:`Controller.options`), the measured ``c.q[i, l]``,
   ``c.qd[i, l]``, the reference ``c.r[i]``, ``c.rd[i]``, ``c.rdd[i]``, the law's state
-  ``c.st[j, l]``, the torque the drive applied over the previous sample ``c.ta[i, l]``
-  and the drive's torque limit ``c.lim[i, l]`` (inf: none); it writes the new state
+  ``c.st[j, l]``, the torque the drive applied over the previous sample ``c.ta[i, l]``,
+  the drive's torque limit ``c.lim[i, l]`` (inf: none) and whether the drive cut that
+  sample's command, ``c.sat[i, l]`` (+1 from above, -1 from below, 0); it writes the new state
   ``c.sn[j, l]`` and the torque ``c.tau[i, l]``;
 * ``g``, the gains by the names the class declares in ``gains`` (``g.lam[i, l]``; a
   gain of width 1 is ``g.K_alpha[0, l]``);
@@ -80,6 +81,8 @@ class Context(NamedTuple):
     #                         time-delay estimation pair with the measured motion
     lim: np.ndarray = None  # (n, lanes) the drive's torque limit the law knows, N m
     #                         (inf: none), from [actuator] torque_limit
+    sat: np.ndarray = None  # (n, lanes) +1 / -1 where the drive cut the previous command
+    #                         from above / below (saturation, speed line, rate), else 0
 
 
 class Model(NamedTuple):
@@ -144,14 +147,13 @@ def kept(code, c, i, l, direction):
     """The anti-windup rule ``code`` for an integrator of joint i whose step pushes the
     torque in the sign of ``direction``: 1.0 to integrate, 0.0 to hold.
     ``ANTI_WINDUP["none"]`` always integrates; ``"conditional"`` (conditional
-    integration) holds when the drive held the previous sample's torque at its limit
-    (``|ta| >= lim``) and the step would push it further that way.  Multiplying a step
-    by 1.0 leaves its bits, so without a limit a law computes exactly what it did
-    without the rule."""
+    integration) holds when the drive cut the previous sample's command on the side the
+    step pushes toward (``c.sat``: its torque limit, its torque-speed line or its rate
+    limit).  Multiplying a step by 1.0 leaves its bits, so a law whose drive never cuts
+    computes exactly what it did without the rule."""
     if code == 0:
         return 1.0 + 0.0 * direction
-    hold = (np.abs(c.ta[i, l]) >= c.lim[i, l]) * (direction * c.ta[i, l] > 0.0)
-    return 1.0 - hold
+    return 1.0 - (direction * c.sat[i, l] > 0.0)
 
 
 @register_jitable(**JIT)
@@ -368,23 +370,25 @@ def law_layouts(controller) -> tuple[tuple, tuple]:
 def positional(law, layouts: tuple[tuple, tuple]):
     """A law of this interface as a function of the older positional form ``(o, g, nm, dt,
     q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh)``, for the numpy loops (``l`` is
-    ``slice(None)``), and two optional last arguments ``ta, lim`` (the previous applied
-    torque and the drive's limit, :class:`Context`; zeros and inf when left out); a law
+    ``slice(None)``), and three optional last arguments ``ta, lim, sat`` (the previous
+    applied torque, the drive's limit and its cut, :class:`Context`; zeros, inf and zeros
+    when left out); a law
     already in the older form is called without them."""
     if not is_lanes_law(law):
-        def older(*args, ta=None, lim=None):
-            law(*args)
+        def older(*args, ta=None, lim=None, sat=None):
+            law(*args[:15])                     # the older form takes none of the three
         return older
     make_g = named_rows("Gains", layouts[0])[1]
     make_d = named_rows("Diagnostics", layouts[1])[1]
     fn = getattr(law, "py_func", law)
 
     def run(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh, ta=None,
-            lim=None):
+            lim=None, sat=None):
         ta = np.zeros_like(q) if ta is None else ta
         lim = np.full_like(q, np.inf) if lim is None else lim
+        sat = np.zeros_like(q) if sat is None else sat
         c = Context(int(nm[1]), dt, tuple(o), q, qd, r, rd, rdd, st, sn, tau, allow_tanh,
-                    True, ta, lim)
+                    True, ta, lim, sat)
         fn(c, make_g(g), Model(*nm), make_d(dg), (l,))
 
     run.__name__ = getattr(fn, "__name__", "law")

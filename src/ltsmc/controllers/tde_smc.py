@@ -2,24 +2,40 @@
 acceleration (Hsia & Gao 1990; Youcef-Toumi & Ito 1990), with a sliding term::
 
     S     = lam e + ed
-    H^    = tau_prev - Mbar (qd - qd_prev) / dt       (0 at the first sample)
+    dq_f  = (1 - a) dq_f + a (qd - qd_prev)            (a = 1: no filter)
+    tau_f = (1 - a) tau_f + a tau_pair
+    H^    = tau_f - Mbar dq_f / dt                     (0 at the first sample)
     tau   = Mbar (qdd_d + lam ed + K_a sat(S / phi)) + H^
-    Mbar  = m_scale diag M^(0)                        (a constant diagonal inertia)
+    Mbar  = m_scale diag M^(0)                         (a constant diagonal inertia)
 
 The arm is ``Mbar qdd + H = tau`` with ``H = (M - Mbar) qdd + N - d`` lumping everything the
 constant ``Mbar`` leaves out — the rest of the inertia, Coriolis, gravity, friction and the
 disturbance; time-delay estimation takes ``H`` from one sample ago, where the torque and the
-acceleration (a backward difference of the measured speed) are known.  The law never reads
-the nominal model's dynamics; ``diag M^(0)`` only sets the scale of ``Mbar``.  With an
-exact estimate the error obeys ``S' = -K_a sat(S/phi)``.  The estimate's error recursion
-is stable when ``||I - M(q)^-1 Mbar|| < 1`` (Hsia & Gao's condition; for one joint
-``0 < Mbar < 2 M``): too large an ``m_scale`` makes the loop oscillate and diverge.  The
-default ``m_scale = 0.1`` meets it on every shipped arm over its joint ranges (largest
-eigenvalue modulus of ``I - M^-1 Mbar`` over 200 random poses: planar-2 0.95, puma560-6 0.93,
-panda 0.997); 0.5 breaks it on planar-2 (3.3) and the Panda (4.3), where ``M(0)`` is the
-arm stretched out and ``M`` shrinks elsewhere.
-``tau_prev`` is the law's own previous command (a drive limit it does not know of is not
-in it).
+acceleration (the backward difference of the measured speed over that sample) are known.
+The law never reads the nominal model's dynamics; ``diag M^(0)`` only sets the scale of
+``Mbar``.  With an exact estimate the error obeys ``S' = -K_a sat(S/phi)``.
+
+**Which torque.**  The speed difference ``qd_k - qd_{k-1}`` is the arm's response to the
+torque the drive *applied* over that sample, ``Context.ta``: ``pairing = "applied"``
+(default) pairs the two.  ``"command"`` pairs it with the law's own previous command, the
+published form read literally: in a loop with ``[sensor] delay`` or a saturating drive
+that command is not what moved the arm, the estimate absorbs the mismatch, and the
+estimate's error recursion loses its stable range (the test measures it); under a
+torque limit the command then winds up without bound.
+
+**Stability.**  The estimate's error recursion is stable when ``||I - M(q)^-1 Mbar|| <
+1`` (Hsia & Gao's condition; for one joint ``0 < Mbar / M < 2``); tests/test_family.py
+measures the range on one joint in the loop with a sample of delay.
+The default ``m_scale = 0.1`` meets it on every shipped arm over its joint ranges
+(largest eigenvalue modulus of ``I - M^-1 Mbar`` over 200 random poses: planar-2 0.95,
+puma560-6 0.93, panda 0.997); 0.5 breaks it on planar-2 (3.3) and the Panda (4.3), where
+``M(0)`` is the arm stretched out and ``M`` shrinks elsewhere.
+
+**The filter.**  The speed difference of an encoder is noisy (one count of an 18-bit
+encoder at 1 kHz is 0.024 rad/s, 24 rad/s^2 of acceleration); ``accel_cutoff`` (Hz per
+joint, 0: none) low-passes it, and the paired torque with the same filter so that the two
+stay matched: the backward-Euler discretisation of ``1 / (1 + s / (2 pi f))``,
+``a = w dt / (1 + w dt)``, ``w = 2 pi f``.
 """
 
 from __future__ import annotations
@@ -27,37 +43,54 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar
 
+import numpy as np
 from numba.extending import register_jitable
 
+from .._validation import choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
 from .base import Controller
 
 
+_PAIRING = 0                        # option: 0 the applied torque, 1 the own command
+PAIRINGS = {"applied": 0, "command": 1}
+
+
 @register_jitable(**sl.JIT)
 def tde_smc_law_n(c, g, m, d, lanes):
-    """TDE-SMC (the law interface): ``H^ = tau_prev - Mbar (qd - qd_prev) / dt``,
-    ``tau = Mbar (qdd_d + lam ed + K_a sat(S/phi)) + H^``; no model call."""
+    """TDE-SMC (the law interface): ``H^ = tau_f - Mbar dq_f / dt`` from the filtered
+    torque paired with the measured speed change, ``tau = Mbar (qdd_d + lam ed + K_a
+    sat(S/phi)) + H^``; no model call.  State: the previous command (n rows), the
+    previous speed (n), the filtered speed change (n), the filtered torque (n), a
+    started flag (1)."""
     n = c.n
+    own = 1.0 * c.o[_PAIRING]
     for i in range(n):
         for l in lanes:
-            first = 1.0 - c.st[2 * n, l]
+            first = 1.0 - c.st[4 * n, l]
             e = c.r[i] - c.q[i, l]
             ed = c.rd[i] - c.qd[i, l]
             lam = g.lam[i, l]
             s = lam * e + ed
             mb = g.Mbar[i, l]
-            h = (1.0 - first) * (c.st[i, l] - mb * (c.qd[i, l] - c.st[n + i, l]) / c.dt)
+            w = 2.0 * np.pi * g.accel_cutoff[i, l] * c.dt
+            a = w / (1.0 + w) + (g.accel_cutoff[i, l] == 0.0)     # 1: no filter
+            pair = own * c.st[i, l] + (1.0 - own) * c.ta[i, l]
+            dq = (1.0 - a) * c.st[2 * n + i, l] + a * (c.qd[i, l] - c.st[n + i, l])
+            tq = (1.0 - a) * c.st[3 * n + i, l] + a * pair
+            h = (1.0 - first) * (tq - mb * dq / c.dt)
             u = c.rdd[i] + lam * ed + g.K_a[i, l] * li.switch(li.SAT, s, g.phi[i, l], False)
             tau = mb * u + h
             c.tau[i, l] = tau
             c.sn[i, l] = tau
             c.sn[n + i, l] = c.qd[i, l]
+            c.sn[2 * n + i, l] = (1.0 - first) * dq
+            c.sn[3 * n + i, l] = (1.0 - first) * tq
             d.S[i, l] = s
             d.H[i, l] = h
     for l in lanes:
-        c.sn[2 * n, l] = 1.0 + 0.0 * c.st[2 * n, l]
+        c.sn[4 * n, l] = 1.0 + 0.0 * c.st[4 * n, l]
 
 
 @dataclass(frozen=True)
@@ -68,12 +101,15 @@ class TDESMC(Controller):
     K_a: tuple[float, ...] = (20.0, 20.0, 20.0)
     phi: tuple[float, ...] = (0.05, 0.05, 0.05)
     m_scale: tuple[float, ...] = (0.1, 0.1, 0.1)
+    accel_cutoff: tuple[float, ...] = (0.0, 0.0, 0.0)
+    pairing: str = "applied"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
-    gains: ClassVar = (("lam", "n"), ("K_a", "n"), ("phi", "n"), ("Mbar", "n"))
+    gains: ClassVar = (("lam", "n"), ("K_a", "n"), ("phi", "n"), ("Mbar", "n"),
+                       ("accel_cutoff", "n"))
     law_n = staticmethod(tde_smc_law_n)
     layer_always: ClassVar = True
-    state_size: ClassVar = "2n+1"
+    state_size: ClassVar = "4n+1"
     per_joint_keys: ClassVar = ("m_scale",)
     diagnostics: ClassVar = (("S", "n"), ("H", "n"))
     citation: ClassVar[str] = (
@@ -83,7 +119,7 @@ class TDESMC(Controller):
         "with unknown dynamics\", ASME J. Dyn. Syst. Meas. Control 112(1), 1990, "
         "pp. 133-142 (H^(t) = tau(t - L) - Mbar qdd(t - L))")
     units: ClassVar = {"lam": "1/s", "K_a": "rad/s^2", "phi": "rad/s", "m_scale": "1",
-                       "Mbar": "kg m^2"}
+                       "Mbar": "kg m^2", "accel_cutoff": "Hz"}
     tuning_space: ClassVar = {
         "lam": sl.LAM_RANGE,
         "K_a": sl.KA_RANGE,
@@ -98,4 +134,9 @@ class TDESMC(Controller):
                                                   self.nominal_mass_diagonal()))
 
     def __post_init__(self) -> None:
-        self.validate_gains("tde-smc", positive=("lam", "K_a", "phi", "m_scale"))
+        self.validate_gains("tde-smc", positive=("lam", "K_a", "phi", "m_scale"),
+                            nonneg=("accel_cutoff",))
+        choice("pairing", self.pairing, tuple(PAIRINGS))
+
+    def options(self) -> tuple[int, ...]:
+        return (PAIRINGS[self.pairing],)

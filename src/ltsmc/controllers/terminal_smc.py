@@ -77,7 +77,7 @@ class TerminalSMC(Controller):
                        "phi": "rad/s", "eps": "rad"}
     tuning_space: ClassVar = {
         "beta": sl.log_range(0.1, 50.0),
-        "gamma": {"low": 0.3, "high": 0.95},
+        "gamma": {"low": 0.5, "high": 0.95},
         "K_a": sl.KA_RANGE,
         "phi": sl.PHI_RANGE}
 

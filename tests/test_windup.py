@@ -1,0 +1,158 @@
+"""Laws in a saturated, delayed loop: anti-windup for every integrating law (one rule,
+``interface.kept``) and time-delay estimation paired with the torque the drive applied.
+Each property is also run on the broken variant, which must fail it: ``anti_windup =
+"none"`` and TDE's ``pairing = "command"`` (its own previous command, the published form
+read literally)."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ltsmc import arms
+from ltsmc.actuators import Actuator
+from ltsmc.controllers import TDESMC, interface as li
+from ltsmc.engine import actuate
+from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+from ltsmc.references import Step
+from ltsmc.sensors import Sensor
+from ltsmc.simulate import SimulationError, simulate
+
+ONE_LINK = """name = "one-link"
+source = "a test arm: one link turning about a vertical axis (no gravity torque)"
+convention = "standard"
+gravity = [0.0, 0.0, -9.81]
+
+[[link]]
+name = "turn"
+a = 0.5
+mass = 2.0
+com = [-0.25, 0.0, 0.0]
+inertia = [0.01, 0.05, 0.05, 0.0, 0.0, 0.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def one_link(tmp_path_factory):
+    """One joint of constant inertia M = 0.175 kg m^2: TDE's Mbar / M is its m_scale."""
+    path = tmp_path_factory.mktemp("arm") / "one-link.toml"
+    path.write_text(ONE_LINK)
+    arm = arms.load(str(path))
+    assert arm.mass_matrix(np.zeros(1))[0, 0] == pytest.approx(0.175)
+    return arm
+
+
+# ------------------------------------------------------------------------- the rule
+def test_the_drive_reports_which_side_it_cut():
+    """``actuate`` writes +1 where the command was cut from above (limit, torque-speed
+    line, rate), -1 from below, 0 where it passed."""
+    act = Actuator(torque_limit=10.0, speed_limit=4.0, joints=1)
+    mode, lim, step, alpha, vmax = act.arrays(1e-3)
+    for w, c, want in [(0.0, 50.0, 1.0), (0.0, -50.0, -1.0), (0.0, 3.0, 0.0),
+                       (2.0, 7.0, 1.0), (2.0, 4.0, 0.0), (-2.0, -7.0, -1.0)]:
+        sat = np.full((1, 1), 9.0)
+        actuate(mode, np.array([[c]]), np.zeros((1, 1)), lim, step, alpha, vmax,
+                np.array([[w]]), False, slice(None), sat)
+        assert sat[0, 0] == want, (w, c)
+
+
+def test_conditional_integration_holds_only_a_step_toward_the_cut_side():
+    c = SimpleNamespace(sat=np.array([[1.0, -1.0, 0.0]]))
+    conditional, none = li.ANTI_WINDUP["conditional"], li.ANTI_WINDUP["none"]
+    got = [[li.kept(conditional, c, 0, l, d) for l in range(3)] for d in (2.0, -2.0)]
+    assert got == [[0.0, 1.0, 1.0], [1.0, 0.0, 1.0]]
+    assert all(li.kept(none, c, 0, l, 2.0) == 1.0 for l in range(3))
+    assert li.unwound(conditional, c, 0, 0, 2.0) == 0.0
+    assert li.unwound(conditional, c, 0, 1, 2.0) == 2.0
+
+
+# ------------------------------------------------- the integrating laws on a real drive
+_BASE = None
+
+
+def _real_step(changes):
+    """The shipped paper-fair-real-step base (PUMA torque-speed drives, 18-bit encoder,
+    differenced velocity, one sample of delay) under the law ``changes``."""
+    global _BASE
+    if _BASE is None:
+        _BASE = load_scenario(shipped_scenario_path("paper-fair-real-step"))
+    return _BASE.replace({"controller": changes}).run()
+
+
+@pytest.mark.parametrize("law", [
+    {"type": "super-twisting", "k1": 20.0, "k2": 200.0},    # its defaults never saturate
+    {"type": "twisting"}, {"type": "integral-smc"}, {"type": "dob-smc"}])
+def test_conditional_anti_windup_overshoots_no_more_and_much_less_where_it_wound_up(law):
+    """The issue's done-when on the paper's 5 rad step with real drives: with
+    ``anti_windup = "conditional"`` each law overshoots no more than with ``"none"``
+    (within 0.05 points of a percent), and where ``"none"`` overshoots by more than 5 %
+    (super-twisting at these gains, twisting, DOB-SMC: 8-41 %) the conditional form is
+    measurably lower.  Measured, all four overshoot under half as much (under 13 %, three
+    of them under 0.02 %; integral SMC's 4.3 % falls to 0.006 %)."""
+    none = _real_step({**law, "anti_windup": "none"}).metrics
+    cond = _real_step({**law, "anti_windup": "conditional"}).metrics
+    os_none, os_cond = none.overshoot_pct.max(), cond.overshoot_pct.max()
+    assert os_none > 4.0                       # the broken variant winds up
+    assert os_cond <= os_none + 0.05
+    assert os_cond < 0.5 * os_none, (os_cond, os_none)
+
+
+def test_tde_paired_with_the_applied_torque_overshoots_no_more_on_the_real_step():
+    """TDE's mend on the same base: its defaults barely saturate there, so both pairings
+    overshoot by under 0.05 % of the step (measured 0.004 % and 0.012 %)."""
+    cmd = _real_step({"type": "tde-smc", "pairing": "command"}).metrics
+    app = _real_step({"type": "tde-smc", "pairing": "applied"}).metrics
+    assert app.overshoot_pct.max() <= cmd.overshoot_pct.max() + 0.05
+
+
+# ----------------------------------------------------------------------- TDE, mended
+def _tde(arm, m_scale, pairing, **kw):
+    law = TDESMC(model=arm, m_scale=(m_scale,), pairing=pairing, lam=(5.0,), K_a=(20.0,),
+                 phi=(0.05,))
+    return simulate(law, Step(final=(kw.pop("step", 0.5),), time=0.1, joints=1), None, arm,
+                    duration=3.0, sensor=Sensor(delay=1, joints=1), **kw)
+
+
+@pytest.mark.parametrize("m_scale", [0.5, 1.0, 1.5, 1.95])
+def test_tde_with_the_applied_torque_is_stable_over_hsias_range_with_a_sample_of_delay(
+        one_link, m_scale):
+    """Hsia & Gao: stable for 0 < Mbar / M < 2.  On one joint with one sample of delay,
+    pairing the speed change with the applied torque keeps that range (the error settles
+    below 1e-3 rad up to 1.95); pairing it with the law's own command (the broken
+    variant) diverges from Mbar / M = 1.2 on (measured: quiet only below 0.7)."""
+    tr = _tde(one_link, m_scale, "applied", metrics=False)
+    assert abs(tr.e[0, -1, 0]) < 1e-3
+    if m_scale >= 1.2:
+        with pytest.raises(SimulationError):
+            _tde(one_link, m_scale, "command", metrics=False)
+
+
+def test_tde_past_hsias_bound_diverges(one_link):
+    with pytest.raises(SimulationError):
+        _tde(one_link, 2.05, "applied", metrics=False)
+
+
+def test_tde_with_the_applied_torque_does_not_wind_up_under_a_torque_limit(one_link):
+    """A 2 rad step under a 1 N m limit (one sample of delay): paired with the applied
+    torque the command peaks at a few times the limit and the error settles; paired with
+    its own command it climbs past a thousand times the limit, stays at the limit and
+    never settles (the issue's 1-DOF finding)."""
+    kw = dict(actuator=Actuator(torque_limit=1.0, joints=1), step=2.0, metrics=False)
+    app = _tde(one_link, 1.0, "applied", **kw)
+    cmd = _tde(one_link, 1.0, "command", **kw)
+    assert np.abs(app.diagnostics["tau_cmd"]).max() < 20.0
+    assert abs(app.e[0, -1, 0]) < 1e-3
+    assert np.abs(cmd.diagnostics["tau_cmd"]).max() > 1000.0
+    assert abs(cmd.e[0, -1, 0]) > 1.0
+
+
+def test_tde_acceleration_filter_cuts_the_encoders_chattering():
+    """On an 18-bit encoder the double difference turns one count into 24 rad/s^2; the
+    20 Hz filter on the paired speed change and torque cuts the torque TV by over 100x
+    on every joint (measured 160-580x), the ITAE rising by under 20 %."""
+    sen = Sensor(encoder_counts=2 ** 18, velocity="difference", delay=1)
+    ref = Step(final=(1.0, 0.5, 0.5), time=0.5)
+    raw = simulate(TDESMC(), ref, duration=4.0, sensor=sen).metrics
+    low = simulate(TDESMC(accel_cutoff=(20.0,) * 3), ref, duration=4.0, sensor=sen).metrics
+    assert np.all(raw.tv_per_s > 100.0 * low.tv_per_s)
+    assert np.all(low.itae < 1.2 * raw.itae)
