@@ -236,7 +236,8 @@ def test_disturbance_observer_estimates_the_disturbance_and_removes_its_error():
 
 def test_time_delay_estimation_needs_hsias_condition():
     """Mbar below 2 M keeps the estimate's error recursion stable (the error converges
-    with no model); Mbar well above it makes the loop diverge."""
+    with no model); Mbar well above it makes the plain estimator's loop diverge (the
+    default 20 Hz filter holds this one: tests/test_windup.py has the range)."""
     good = _run(TDESMC(m_scale=0.5), disturbance=NOISE, seed=1)
     assert np.abs(good.e[0, -1]).max() < 1e-3
     # at rest the estimate is the whole load (gravity): no offset is left to the sliding term
@@ -245,7 +246,7 @@ def test_time_delay_estimation_needs_hsias_condition():
     np.testing.assert_allclose(quiet.diagnostics["H"][0, -1], quiet.tau[0, -1], atol=1e-6)
     assert np.abs(quiet.tau[0, -1]).max() > 1.0                # there is a load to carry
     with pytest.raises(SimulationError):
-        _run(TDESMC(m_scale=4.0))
+        _run(TDESMC(m_scale=4.0, accel_cutoff=(0.0,) * 3))
 
 
 def test_fuzzy_layer_with_half_spacing_is_the_saturation_and_softer_spacing_chatters_less():

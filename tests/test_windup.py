@@ -106,9 +106,11 @@ def test_tde_paired_with_the_applied_torque_overshoots_no_more_on_the_real_step(
 
 
 # ----------------------------------------------------------------------- TDE, mended
-def _tde(arm, m_scale, pairing, **kw):
+def _tde(arm, m_scale, pairing, cutoff=0.0, **kw):
+    """TDE on one joint with a sample of delay; unfiltered unless ``cutoff`` (Hz) is given:
+    Hsia & Gao's range is the plain estimator's."""
     law = TDESMC(model=arm, m_scale=(m_scale,), pairing=pairing, lam=(5.0,), K_a=(20.0,),
-                 phi=(0.05,))
+                 phi=(0.05,), accel_cutoff=(cutoff,))
     return simulate(law, Step(final=(kw.pop("step", 0.5),), time=0.1, joints=1), None, arm,
                     duration=3.0, sensor=Sensor(delay=1, joints=1), **kw)
 
@@ -118,10 +120,13 @@ def test_tde_with_the_applied_torque_is_stable_over_hsias_range_with_a_sample_of
         one_link, m_scale):
     """Hsia & Gao: stable for 0 < Mbar / M < 2.  On one joint with one sample of delay,
     pairing the speed change with the applied torque keeps that range (the error settles
-    below 1e-3 rad up to 1.95); pairing it with the law's own command (the broken
-    variant) diverges from Mbar / M = 1.2 on (measured: quiet only below 0.7)."""
+    below 1e-3 rad up to 1.95, with the default 20 Hz filter too); pairing it with the
+    law's own command (the broken variant) diverges from Mbar / M = 1.2 on (measured:
+    quiet only below 0.7)."""
     tr = _tde(one_link, m_scale, "applied", metrics=False)
     assert abs(tr.e[0, -1, 0]) < 1e-3
+    filtered = _tde(one_link, m_scale, "applied", cutoff=20.0, metrics=False)
+    assert abs(filtered.e[0, -1, 0]) < 1e-3               # the default filter keeps it
     if m_scale >= 1.2:
         with pytest.raises(SimulationError):
             _tde(one_link, m_scale, "command", metrics=False)
@@ -146,13 +151,14 @@ def test_tde_with_the_applied_torque_does_not_wind_up_under_a_torque_limit(one_l
     assert abs(cmd.e[0, -1, 0]) > 1.0
 
 
-def test_tde_acceleration_filter_cuts_the_encoders_chattering():
-    """On an 18-bit encoder the double difference turns one count into 24 rad/s^2; the
-    20 Hz filter on the paired speed change and torque cuts the torque TV by over 100x
-    on every joint (measured 160-580x), the ITAE rising by under 20 %."""
+def test_tde_acceleration_filter_damps_the_delayed_estimates_nyquist_mode():
+    """On an 18-bit encoder with a sample of delay, the applied-torque pairing without a
+    filter chatters at the Nyquist mode of its recursion (poles +-sqrt(1 - Mbar / M));
+    the default 20 Hz filter on the paired speed change and torque cuts the torque TV by
+    over 100x on every joint (measured 160-580x), the ITAE rising by under 20 %."""
     sen = Sensor(encoder_counts=2 ** 18, velocity="difference", delay=1)
     ref = Step(final=(1.0, 0.5, 0.5), time=0.5)
-    raw = simulate(TDESMC(), ref, duration=4.0, sensor=sen).metrics
-    low = simulate(TDESMC(accel_cutoff=(20.0,) * 3), ref, duration=4.0, sensor=sen).metrics
+    raw = simulate(TDESMC(accel_cutoff=(0.0,) * 3), ref, duration=4.0, sensor=sen).metrics
+    low = simulate(TDESMC(), ref, duration=4.0, sensor=sen).metrics
     assert np.all(raw.tv_per_s > 100.0 * low.tv_per_s)
     assert np.all(low.itae < 1.2 * raw.itae)

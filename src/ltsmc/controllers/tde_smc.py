@@ -31,11 +31,20 @@ The default ``m_scale = 0.1`` meets it on every shipped arm over its joint range
 puma560-6 0.93, panda 0.997); 0.5 breaks it on planar-2 (3.3) and the Panda (4.3), where
 ``M(0)`` is the arm stretched out and ``M`` shrinks elsewhere.
 
-**The filter.**  The speed difference of an encoder is noisy (one count of an 18-bit
-encoder at 1 kHz is 0.024 rad/s, 24 rad/s^2 of acceleration); ``accel_cutoff`` (Hz per
-joint, 0: none) low-passes it, and the paired torque with the same filter so that the two
-stay matched: the backward-Euler discretisation of ``1 / (1 + s / (2 pi f))``,
-``a = w dt / (1 + w dt)``, ``w = 2 pi f``.
+**The filter, and why it is on by default.**  ``accel_cutoff`` (Hz per joint, default
+20, 0: none) low-passes the speed change, and the paired torque with the same filter so
+that the two stay matched: the backward-Euler discretisation of ``1 / (1 + s / (2 pi
+f))``, ``a = w dt / (1 + w dt)``, ``w = 2 pi f``.  With a sample of delay the torque
+applied over [t_{k-1}, t_k] is the command of sample k - 2, and on one joint the
+estimate's recursion becomes ``tau_k = (1 - Mbar / M) tau_{k-2} + ...``: poles at
+``+-sqrt(1 - Mbar / M)``, the minus one a mode at the Nyquist frequency that is barely
+damped where ``Mbar`` is small against ``M`` (the default ``m_scale = 0.1``: ``|z| =
+0.95``).  The speed difference of an encoder excites it (one count of an 18-bit encoder
+at 1 kHz is 0.024 rad/s, 24 rad/s^2 of acceleration): unfiltered, on the paper's PUMA
+with such encoders and a sample of delay, the torque TV was 1.7e6 N m/s on joint 2
+against 3.0e3 at 20 Hz (the command pairing, which has no such mode, 6.9e3
+unfiltered).  The 20 Hz filter (a fiftieth of the paper's 1 kHz loop) damps it and keeps
+Hsia's range on one joint (tests/test_windup.py).
 """
 
 from __future__ import annotations
@@ -101,7 +110,7 @@ class TDESMC(Controller):
     K_a: tuple[float, ...] = (20.0, 20.0, 20.0)
     phi: tuple[float, ...] = (0.05, 0.05, 0.05)
     m_scale: tuple[float, ...] = (0.1, 0.1, 0.1)
-    accel_cutoff: tuple[float, ...] = (0.0, 0.0, 0.0)
+    accel_cutoff: tuple[float, ...] = (20.0, 20.0, 20.0)
     pairing: str = "applied"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
