@@ -95,8 +95,7 @@ class ImplicitSuperTwisting(Controller):
     citation: ClassVar[str] = (
         "B. Brogliato, A. Polyakov and D. Efimov, \"The implicit discretization of the "
         "super-twisting sliding-mode control algorithm\", IEEE Trans. Automatic Control "
-        "65(8), 2020, pp. 3707-3713; the continuous law: A. Levant, Int. J. Control 58(6), "
-        "1993")
+        "65(8), 2020; the continuous law: A. Levant, Int. J. Control 58(6), 1993")
     units: ClassVar = {"lam": "1/s", "k1": "(rad/s)^(1/2)/s", "k2": "rad/s^3",
                        "delay": "samples"}
     tuning_space: ClassVar = {
