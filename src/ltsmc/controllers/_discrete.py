@@ -21,6 +21,8 @@ in its state, ``d`` rows of n after the rows of its own (``off`` below): row
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from numba.extending import register_jitable
 
 from .._validation import ParameterError
@@ -38,6 +40,29 @@ def delay_of(value) -> int:
         raise ParameterError("delay", f"must be a whole number of samples, 0 to {MAX_DELAY} "
                              "(the [sensor] delay the law predicts over)", value)
     return int(value)
+
+
+class OverTheDelay:
+    """What a law that predicts over the loop's delay shares (its dataclass field
+    ``delay``): the scenario's ``[sensor] delay`` as its default, the delay as its first
+    option, and its state of :attr:`own_rows` rows a joint followed by the ``delay`` rows
+    a joint of its pending robust terms."""
+
+    #: the law's own state rows per joint, before the pending terms
+    own_rows: ClassVar[int] = 0
+
+    def _check_delay(self) -> None:
+        object.__setattr__(self, "delay", delay_of(self.delay))
+
+    @classmethod
+    def sensor_fields(cls, delay: int) -> dict:
+        return {"delay": delay}
+
+    def options(self) -> tuple[int, ...]:
+        return (self.delay,)
+
+    def state_width(self) -> int:
+        return (self.own_rows + self.delay) * self.n
 
 
 @register_jitable(**JIT)

@@ -62,7 +62,7 @@ def discrete_reaching_law_n(c, g, m, d, lanes):
 
 
 @dataclass(frozen=True)
-class DiscreteReaching(Controller):
+class DiscreteReaching(dz.OverTheDelay, Controller):
     """Gao's discrete-time reaching law: a quasi-sliding band set by eps, q and the period."""
 
     lam: tuple[float, ...] = (1.0, 6.0, 8.0)
@@ -87,17 +87,7 @@ class DiscreteReaching(Controller):
 
     def __post_init__(self) -> None:
         self.validate_gains("discrete-reaching", positive=("lam", "q", "eps"))
-        object.__setattr__(self, "delay", dz.delay_of(self.delay))
-
-    @classmethod
-    def sensor_fields(cls, delay: int) -> dict:
-        return {"delay": delay}
-
-    def options(self) -> tuple[int, ...]:
-        return (self.delay,)
-
-    def state_width(self) -> int:
-        return self.delay * self.n
+        self._check_delay()
 
     def band(self, dt: float) -> tuple[float, ...]:
         """Gao's quasi-sliding band ``Delta = eps h / (1 - q h)`` per joint at the control

@@ -72,7 +72,7 @@ def discrete_smc_law_n(c, g, m, d, lanes):
 
 
 @dataclass(frozen=True)
-class DiscreteSMC(Controller):
+class DiscreteSMC(dz.OverTheDelay, Controller):
     """Utkin's discrete-time SMC: the bounded discrete equivalent control, no chattering."""
 
     lam: tuple[float, ...] = (1.0, 6.0, 8.0)
@@ -96,14 +96,4 @@ class DiscreteSMC(Controller):
 
     def __post_init__(self) -> None:
         self.validate_gains("discrete-smc", positive=("lam",), scalars={"K": positive})
-        object.__setattr__(self, "delay", dz.delay_of(self.delay))
-
-    @classmethod
-    def sensor_fields(cls, delay: int) -> dict:
-        return {"delay": delay}
-
-    def options(self) -> tuple[int, ...]:
-        return (self.delay,)
-
-    def state_width(self) -> int:
-        return self.delay * self.n
+        self._check_delay()

@@ -63,7 +63,7 @@ def implicit_smc_law_n(c, g, m, d, lanes):
 
 
 @dataclass(frozen=True)
-class ImplicitSMC(Controller):
+class ImplicitSMC(dz.OverTheDelay, Controller):
     """Implicit sign SMC: the set-valued sign solved at the next sample, chattering-free."""
 
     lam: tuple[float, ...] = (1.0, 6.0, 8.0)
@@ -86,14 +86,4 @@ class ImplicitSMC(Controller):
 
     def __post_init__(self) -> None:
         self.validate_gains("implicit-smc", positive=("lam", "K"))
-        object.__setattr__(self, "delay", dz.delay_of(self.delay))
-
-    @classmethod
-    def sensor_fields(cls, delay: int) -> dict:
-        return {"delay": delay}
-
-    def options(self) -> tuple[int, ...]:
-        return (self.delay,)
-
-    def state_width(self) -> int:
-        return self.delay * self.n
+        self._check_delay()

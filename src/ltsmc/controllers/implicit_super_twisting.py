@@ -78,7 +78,7 @@ def implicit_super_twisting_law_n(c, g, m, d, lanes):
 
 
 @dataclass(frozen=True)
-class ImplicitSuperTwisting(Controller):
+class ImplicitSuperTwisting(dz.OverTheDelay, Controller):
     """Implicit super-twisting SMC: both signs solved at the next sample, in closed form."""
 
     lam: tuple[float, ...] = (1.0, 6.0, 8.0)
@@ -89,6 +89,7 @@ class ImplicitSuperTwisting(Controller):
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     gains: ClassVar = (("lam", "n"), ("k1", "n"), ("k2", "n"))
+    own_rows: ClassVar[int] = 1                     # z, before the pending v
     law_n = staticmethod(implicit_super_twisting_law_n)
     diagnostics: ClassVar = (("S", "n"), ("V", 1), ("z", "n"))
     joint_specific_defaults: ClassVar[tuple[str, ...]] = ("lam",)
@@ -106,14 +107,7 @@ class ImplicitSuperTwisting(Controller):
     def __post_init__(self) -> None:
         choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
         self.validate_gains("implicit-super-twisting", positive=("lam", "k1", "k2"))
-        object.__setattr__(self, "delay", dz.delay_of(self.delay))
-
-    @classmethod
-    def sensor_fields(cls, delay: int) -> dict:
-        return {"delay": delay}
+        self._check_delay()
 
     def options(self) -> tuple[int, ...]:
         return (self.delay, li.ANTI_WINDUP[self.anti_windup])
-
-    def state_width(self) -> int:
-        return (1 + self.delay) * self.n
