@@ -227,7 +227,7 @@ def test_levant_on_the_shipped_encoder_estimates_the_velocity_better_than_the_di
     assert np.all(np.abs(lev).max(0) < np.abs(low).max(0))
 
 
-@pytest.mark.parametrize("arm", ["puma", "puma560-6", "panda"])
+@pytest.mark.parametrize("arm", ["puma", "planar-2", "puma560-6", "panda"])
 def test_both_engines_agree_with_levants_differentiator(arm):
     from ltsmc.references import Step
     from ltsmc.arms import load
