@@ -250,3 +250,21 @@ def test_the_one_sample_layer_warning_is_the_controllers_not_a_batch_of_gains():
                              duration=0.01, control_dt=0.001, runs=[0, 1], gains=G,
                              actuator=sc.actuator, sensor=sc.sensor, engine_name="reference")
     assert m.itae.shape == (2, 7)
+
+
+def test_a_sinusoidal_disturbance_has_as_many_joints_as_its_amplitudes():
+    """On a 2-joint arm the held sine is the arm's (before, its lists were forced to the
+    PUMA's 3 joints and the run refused): the recorded disturbance is the formula."""
+    import math
+    from ltsmc import arms
+    from ltsmc.disturbances import SinusoidalDisturbance
+    from ltsmc.references import Step
+    arm = arms.load("planar-2")
+    d = SinusoidalDisturbance(amplitude=(1.0, 0.5), frequency=(0.5, 2.0), phase=(0.0, 1.0))
+    tr = simulate(SMC(model=arm), Step(final=(0.2, 0.1), time=0.1, joints=2), d, arm,
+                  duration=0.5, metrics=False, engine_name="reference")
+    t = tr.t[:, None]
+    want = np.array([1.0, 0.5]) * np.sin(2 * math.pi * np.array([0.5, 2.0]) * t
+                                          + np.array([0.0, 1.0]))
+    np.testing.assert_allclose(tr.d[0], want, rtol=0, atol=1e-12)
+    assert len(SinusoidalDisturbance().amplitude) == 3          # one number: the PUMA's

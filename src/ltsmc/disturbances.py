@@ -116,9 +116,13 @@ class SinusoidalDisturbance:
     phase: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", per_joint("amplitude", self.amplitude, nonneg))
-        object.__setattr__(self, "frequency", per_joint("frequency", self.frequency, positive))
-        object.__setattr__(self, "phase", per_joint("phase", self.phase))
+        # as many joints as the amplitude lists (3, the paper's PUMA, for one number)
+        n = len(self.amplitude) if isinstance(self.amplitude, (list, tuple)) else 3
+        object.__setattr__(self, "amplitude", per_joint("amplitude", self.amplitude, nonneg,
+                                                        n=n))
+        object.__setattr__(self, "frequency", per_joint("frequency", self.frequency, positive,
+                                                        n=n))
+        object.__setattr__(self, "phase", per_joint("phase", self.phase, n=n))
 
     def sample_time(self, control_dt: float) -> float:
         return control_dt
