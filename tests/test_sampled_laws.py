@@ -203,6 +203,6 @@ def test_a_scenarios_sensor_delay_is_the_laws_unless_the_file_says_otherwise(nam
     own = parse_scenario({**base, "controller": {"type": name, "delay": 0}})
     assert own.controller.delay == 0
     assert parse_scenario({"controller": {"type": name}}).controller.delay == 0
-    for bad in (-1, 1.5, 1001, True):
+    for bad in (-1, 1.5, 1001, True, "x", float("nan")):
         with pytest.raises(ParameterError, match="delay"):
             registry.shipped()[name](delay=bad)

@@ -322,6 +322,7 @@ def test_the_speed_limit_bounds_the_waist_on_a_fast_step():
     ({"velocity_cutoff": -1}, "sensor.velocity_cutoff"),
     ({"delay": 1.5}, "sensor.delay"),
     ({"delay": -1}, "sensor.delay"),
+    ({"delay": float("nan")}, "sensor.delay"),
     ({"lag": 1}, "sensor.lag"),
     ({"velocity": "levant"}, "sensor.velocity_lipschitz"),
     ({"velocity": "levant", "velocity_lipschitz": 0.0}, "sensor.velocity_lipschitz"),

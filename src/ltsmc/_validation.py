@@ -117,6 +117,21 @@ def between(lo: float, hi: float):
     return check
 
 
+#: the longest delay, in control samples, a sensor or a law's prediction may have
+MAX_DELAY = 1000
+
+
+def whole_samples(key: str, value: Any, note: str = "") -> int:
+    """A delay in whole control samples, 0 to :data:`MAX_DELAY` (booleans, non-finite
+    and fractional numbers are refused, naming ``key``; ``note`` ends the message)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer)) \
+            or not math.isfinite(value) or value != int(value) \
+            or not 0 <= value <= MAX_DELAY:
+        raise ParameterError(key, f"must be a whole number of samples, 0 to {MAX_DELAY}"
+                             + note, value)
+    return int(value)
+
+
 def positive_int(key: str, value: Any, minimum: int = 1) -> int:
     """An integer >= ``minimum`` (booleans and floats are refused)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):

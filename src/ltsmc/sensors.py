@@ -53,7 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import ParameterError, per_joint
+from ._validation import MAX_DELAY, ParameterError, per_joint, whole_samples
 
 __all__ = ["Sensor", "QUANT", "DIFF", "FILTER", "LEVANT", "LEVANT2", "MAX_DELAY"]
 
@@ -61,7 +61,6 @@ QUANT, DIFF, FILTER, LEVANT, LEVANT2 = 1, 2, 4, 8, 16   # bits of Sensor.mode()
 #: Levant's gains of the first- and second-order differentiators (non-recursive form)
 LEVANT_GAINS = {1: (1.5, 1.1), 2: (2.0, 1.5 * math.sqrt(2.0), 1.1)}
 VELOCITIES = ("exact", "difference", "levant")
-MAX_DELAY = 1000                     # samples
 
 
 def _counts(key: str, v) -> float:
@@ -143,12 +142,7 @@ class Sensor:
                                  self.velocity_lipschitz)
         object.__setattr__(self, "velocity_cutoff", per_joint(
             "sensor.velocity_cutoff", self.velocity_cutoff, _cutoff, n=n))
-        d = self.delay
-        if isinstance(d, bool) or not isinstance(d, (int, float)) or d != int(d) \
-                or not 0 <= d <= MAX_DELAY:
-            raise ParameterError("sensor.delay", f"must be a whole number of samples, 0 to "
-                                 f"{MAX_DELAY}", d)
-        object.__setattr__(self, "delay", int(d))
+        object.__setattr__(self, "delay", whole_samples("sensor.delay", self.delay))
 
     def mode(self) -> int:
         """Which stages are present (bits QUANT, DIFF, FILTER)."""

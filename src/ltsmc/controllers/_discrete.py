@@ -25,22 +25,9 @@ from typing import ClassVar
 
 from numba.extending import register_jitable
 
-from .._validation import ParameterError
+from .._validation import whole_samples
 
 JIT = dict(error_model="numpy")
-
-#: the largest delay a law predicts over (the sensor's own limit)
-MAX_DELAY = 1000
-
-
-def delay_of(value) -> int:
-    """``delay`` checked: a whole number of samples, 0 to :data:`MAX_DELAY`."""
-    if isinstance(value, bool) or not float(value).is_integer() or \
-            not 0 <= value <= MAX_DELAY:
-        raise ParameterError("delay", f"must be a whole number of samples, 0 to {MAX_DELAY} "
-                             "(the [sensor] delay the law predicts over)", value)
-    return int(value)
-
 
 class OverTheDelay:
     """What a law that predicts over the loop's delay shares (its dataclass field
@@ -52,7 +39,8 @@ class OverTheDelay:
     own_rows: ClassVar[int] = 0
 
     def _check_delay(self) -> None:
-        object.__setattr__(self, "delay", delay_of(self.delay))
+        object.__setattr__(self, "delay", whole_samples(
+            "delay", self.delay, " (the [sensor] delay the law predicts over)"))
 
     @classmethod
     def sensor_fields(cls, delay: int) -> dict:

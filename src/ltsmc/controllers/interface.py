@@ -44,12 +44,13 @@ from numba import types
 from numba.extending import overload, register_jitable
 
 from .. import _libm, units
+from ._windup import ANTI_WINDUP, kept, unwound      # the anti-windup rule, by name here
 from ..arms import _rbd as R
 from ..models import _puma560_formulas as F
 
 __all__ = ["Context", "Model", "SIGN", "SAT", "TANH", "EXPLICIT", "switch", "power",
-           "integrate_error", "unwound", "kept", "ANTI_WINDUP", "model_torque", "mass_matrix", "lyapunov", "lyapunov_output",
-           "sliding_output",
+           "integrate_error", "unwound", "kept", "ANTI_WINDUP", "model_torque", "mass_matrix",
+           "lyapunov", "lyapunov_output", "sliding_output",
            "named_rows", "is_lanes_law", "nominal", "friction_flag"]
 
 JIT = dict(error_model="numpy")
@@ -136,31 +137,6 @@ def integrate_error(code, i_prev, e, dt):
     if code == 1:
         return i_prev + e
     return i_prev + e * dt
-
-
-#: the anti-windup rules by name (a law's ``anti_windup`` option, :func:`unwound`)
-ANTI_WINDUP = {"none": 0, "conditional": 1}
-
-
-@register_jitable(**JIT)
-def kept(code, c, i, l, direction):
-    """The anti-windup rule ``code`` for an integrator of joint i whose step pushes the
-    torque in the sign of ``direction``: 1.0 to integrate, 0.0 to hold.
-    ``ANTI_WINDUP["none"]`` always integrates; ``"conditional"`` (conditional
-    integration) holds when the drive cut the previous sample's command on the side the
-    step pushes toward (``c.sat``: its torque limit, its torque-speed line or its rate
-    limit).  Multiplying a step by 1.0 leaves its bits, so a law whose drive never cuts
-    computes exactly what it did without the rule."""
-    if code == 0:
-        return 1.0 + 0.0 * direction
-    return 1.0 - (direction * c.sat[i, l] > 0.0)
-
-
-@register_jitable(**JIT)
-def unwound(code, c, i, l, delta):
-    """An integrator's step ``delta`` that pushes the torque in its own sign, under the
-    anti-windup rule ``code`` (:func:`kept`): ``delta`` or 0."""
-    return delta * kept(code, c, i, l, delta)
 
 
 @register_jitable(**JIT)
