@@ -28,30 +28,38 @@ KW = dict(duration=2.0, batch=2)
 
 @register_jitable(error_model="numpy")
 def _probe_law(c, g, m, d, lanes):
-    """SMC's law, and the velocity the law was given into ``d.v``."""
+    """SMC's law, and the velocity and the acceleration the law was given into ``d.v``
+    and ``d.a``."""
     smc_law_n(c, g, m, d, lanes)
     for i in range(c.n):
         for l in lanes:
             d.v[i, l] = c.qd[i, l]
+            d.a[i, l] = c.qdd[i, l]
 
 
-def _sense_series(sen: Sensor, q: np.ndarray, qd: np.ndarray, dt: float, noise=None):
+def _sense_series(sen: Sensor, q: np.ndarray, qd: np.ndarray, dt: float, noise=None,
+                  acceleration: bool = False):
     """Feed one joint's q[k], qd[k] (plus the position noise ``noise[k]``) through
-    ``engine.sense``; return the measured series."""
+    ``engine.sense``; return the measured series (and the measured acceleration's, with
+    ``acceleration``)."""
     mode, step, par, _ = sen.arrays(dt)
     n = sen.joints
     Q, QD = np.zeros((n, 1)), np.zeros((n, 1))
-    qm, qdm, qp = (np.zeros((n, 1)) for _ in range(3))
+    qm, qdm, qddm, qp = (np.zeros((n, 1)) for _ in range(4))
     vf = np.zeros((4 * n, 1))
     nz = np.zeros((2 * n, 1))
-    out_q, out_v = [], []
+    out_q, out_v, out_a = [], [], []
     for k in range(q.size):
         Q[:, 0], QD[:, 0] = q[k], qd[k]
         if noise is not None:
             nz[0, 0] = noise[k]
-        sense(mode, Q, QD, nz, qm, qdm, qp, vf, step, par, dt, k == 0, n, slice(None))
+        sense(mode, Q, QD, nz, qm, qdm, qddm, qp, vf, step, par, dt, k == 0, n,
+              slice(None))
         out_q.append(qm[0, 0])
         out_v.append(qdm[0, 0])
+        out_a.append(qddm[0, 0])
+    if acceleration:
+        return np.array(out_q), np.array(out_v), np.array(out_a)
     return np.array(out_q), np.array(out_v)
 
 
@@ -114,17 +122,19 @@ def test_the_speed_limit_is_a_torque_speed_line():
 
 
 # ------------------------------------------------------------- Levant's differentiator
-def _levant(q, qd0, h, L, order, taylor=True):
+def _levant(q, qd0, h, L, order, taylor=True, acceleration=False):
     """Levant's differentiator written out here from its equations (``ltsmc.sensors``),
-    independently of the engine: the velocity it gives at each sample; ``taylor=False``
-    drops Livne & Levant's term h^2/2 z2 (the broken variant)."""
+    independently of the engine: the velocity it gives at each sample (and the
+    acceleration ``z2``, with ``acceleration``); ``taylor=False`` drops Livne & Levant's
+    term h^2/2 z2 (the broken variant)."""
     if order == 1:
         c0, c1 = 1.5 * math.sqrt(L), 1.1 * L
     else:
         c0, c1, c2 = 2.0 * L ** (1 / 3), 1.5 * math.sqrt(2.0) * L ** (2 / 3), 1.1 * L
-    z0, z1, z2, out = q[0], qd0, 0.0, []
+    z0, z1, z2, out, acc = q[0], qd0, 0.0, [], []
     for x in q:
         out.append(z1)
+        acc.append(z2)
         s = z0 - x
         sg = float(np.sign(s))
         if order == 1:
@@ -133,6 +143,8 @@ def _levant(q, qd0, h, L, order, taylor=True):
             t = abs(s) ** (1 / 3)
             z0, z1, z2 = (z0 + h * (z1 - c0 * (t * t) * sg) + taylor * 0.5 * h * h * z2,
                           z1 + h * (z2 - c1 * t * sg), z2 - h * c2 * sg)
+    if acceleration:
+        return np.array(out), np.array(acc)
     return np.array(out)
 
 
@@ -153,6 +165,31 @@ def test_the_engines_levant_is_its_equations(order, L):
     q, qd = _sine(h, 2.0)
     _, v = _sense_series(_levant_sensor(order, L), q, qd, h)
     np.testing.assert_allclose(v, _levant(q, qd[0], h, L, order), rtol=1e-12, atol=1e-14)
+
+
+def test_the_second_order_gives_its_acceleration_to_the_law():
+    """``qddm`` (the law's ``c.qdd``) is the differentiator's ``z2`` at each sample, as the
+    equations written out here give it, and 0 from the first order and the other sensors;
+    on exact samples of a signal whose jerk is within L its error after convergence is
+    O(h) (Levant 2003: the i-th derivative's error is of order L h^(n - i + 1), here n =
+    2, i = 2): halving h halves it."""
+    h, L = 1e-3, 8.0
+    q, qd = _sine(h, 2.0)
+    _, _, a = _sense_series(_levant_sensor(2, L), q, qd, h, acceleration=True)
+    np.testing.assert_allclose(a, _levant(q, qd[0], h, L, 2, acceleration=True)[1],
+                               rtol=1e-12, atol=1e-14)
+    for sen in (_levant_sensor(1, 4.0), Sensor(velocity="difference", joints=1),
+                Sensor(encoder_counts=2 ** 18, joints=1)):
+        assert not _sense_series(sen, q, qd, h, acceleration=True)[2].any()
+    errs = []
+    for h in (2e-3, 1e-3, 5e-4):
+        t = np.arange(int(round(6.0 / h))) * h
+        q, qd = 0.5 * np.sin(2.0 * t), np.cos(2.0 * t)
+        keep = slice(int(2.0 / h), None)
+        _, _, a = _sense_series(_levant_sensor(2, L), q, qd, h, acceleration=True)
+        errs.append(np.abs(a[keep] + 2.0 * np.sin(2.0 * t[keep])).max())
+    np.testing.assert_allclose(np.array(errs[:-1]) / np.array(errs[1:]), 2.0, rtol=0.15)
+    assert errs[-1] < 0.05
 
 
 @pytest.mark.parametrize("order,expected", [(1, 2.0), (2, 4.0)])
@@ -199,10 +236,11 @@ def test_levants_error_grows_with_the_noise_as_its_theory_and_the_differences_li
 
 @dataclass(frozen=True)
 class _Probe(SMC):
-    """SMC that also records the velocity it is given (diagnostic ``v``)."""
+    """SMC that also records the velocity and the acceleration it is given (diagnostics
+    ``v``, ``a``)."""
 
     law_n = staticmethod(_probe_law)
-    diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"), ("v", "n"))
+    diagnostics: ClassVar = (("S", "n"), ("V", 1), ("eta", "n"), ("v", "n"), ("a", "n"))
 
 
 def test_levant_on_the_shipped_encoder_estimates_the_velocity_better_than_the_difference():
@@ -231,12 +269,12 @@ def test_levant_on_the_shipped_encoder_estimates_the_velocity_better_than_the_di
 def test_both_engines_agree_with_levants_differentiator(arm):
     from ltsmc.references import Step
     from ltsmc.arms import load
-    order = 2 if arm == "puma560-6" else 1
+    order = 2 if arm in ("puma", "puma560-6") else 1
     if arm == "puma":
-        plant, ctrl, ref = None, SMC(), Step(final=0.5, time=0.1)
+        plant, ctrl, ref = None, _Probe(), Step(final=0.5, time=0.1)
     else:
         plant = load(arm)
-        ctrl = SMC(model=plant)
+        ctrl = _Probe(model=plant)
         lo, hi = np.array([link.qlim for link in plant.description.links]).T
         mid = (lo + hi) / 2
         ref = Step(initial=tuple(mid), final=tuple(mid + 0.1), time=0.1, joints=plant.n)
@@ -246,6 +284,9 @@ def test_both_engines_agree_with_levants_differentiator(arm):
                      batch=2, metrics=False) for e in ("reference", "fast")]
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
     np.testing.assert_array_equal(runs[0].tau, runs[1].tau)
+    # the law's c.qdd: the second order's estimate, the same bits in both engines
+    np.testing.assert_array_equal(runs[0].diagnostics["a"], runs[1].diagnostics["a"])
+    assert runs[1].diagnostics["a"].any() == (order == 2)
     assert runs[1].info["sensor"]["velocity_order"] == order
 
 

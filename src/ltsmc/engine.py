@@ -82,10 +82,12 @@ def actuate(mode, C, A, lim, step, alpha, vmax, W, first, l, SAT):
 
 
 @register_jitable(error_model="numpy")
-def sense(mode, q, qd, nz, qm, qdm, qprev, vf, qstep, par, dt, first, n, l):
+def sense(mode, q, qd, nz, qm, qdm, qddm, qprev, vf, qstep, par, dt, first, n, l):
     """What the controller measures (``ltsmc.sensors``, mode bits QUANT 1, DIFF 2, FILTER
     4, LEVANT 8, LEVANT2 16): from the arm's ``q, qd`` and the noise ``nz`` (rows
-    ``0..n-1`` on q, ``n..2n-1`` on qd), the measured ``qm, qdm`` of lane ``l``; ``qprev``
+    ``0..n-1`` on q, ``n..2n-1`` on qd), the measured ``qm, qdm`` of lane ``l``, and
+    ``qddm`` the second-order differentiator's acceleration estimate (left as it is,
+    zeros, by every other sensor: ``Context.qdd``); ``qprev``
     the previous measured q, ``vf (4 n)`` the filter's state and the differentiator's
     ``z0, z1, z2`` (all updated); ``qstep`` the encoder step, ``par`` the filter factor
     per joint (1: no filter on that joint) and the differentiator's coefficients
@@ -100,7 +102,7 @@ def sense(mode, q, qd, nz, qm, qdm, qprev, vf, qstep, par, dt, first, n, l):
         else:
             v = qd[i, l] + nz[n + i, l]
         if mode & 24:
-            v = levant(mode, vf, x, v, par, dt, first, n, i, l)
+            v = levant(mode, vf, x, v, par, dt, first, n, i, l, qddm)
         if mode & 4:
             if not first and par[i] < 1.0:
                 v = vf[i, l] + par[i] * (v - vf[i, l])
@@ -111,11 +113,12 @@ def sense(mode, q, qd, nz, qm, qdm, qprev, vf, qstep, par, dt, first, n, l):
 
 
 @register_jitable(error_model="numpy")
-def levant(mode, vf, x, v, par, h, first, n, i, l):
+def levant(mode, vf, x, v, par, h, first, n, i, l, qddm):
     """Levant's differentiator of joint i's measured position ``x`` (``ltsmc.sensors``):
     returns its velocity estimate ``z1`` for this sample and steps ``z0, z1, z2`` (rows
     ``n + i``, ``2 n + i``, ``3 n + i`` of ``vf``) with ``x``; ``v`` starts ``z1`` at the
-    first sample."""
+    first sample.  The second order writes its acceleration estimate ``z2`` of this
+    sample (the one that goes with ``z1``, 0 at the first) into ``qddm[i, l]``."""
     if first:
         vf[n + i, l] = x
         vf[2 * n + i, l] = v
@@ -128,6 +131,7 @@ def levant(mode, vf, x, v, par, h, first, n, i, l):
     c0, c1 = par[n + i], par[2 * n + i]
     if mode & 16:
         z2 = 1.0 * vf[3 * n + i, l]
+        qddm[i, l] = z2
         t = power(a, 1.0 / 3.0)
         vf[n + i, l] = z0 + h * (z1 - c0 * (t * t) * sg) + 0.5 * h * h * z2
         vf[2 * n + i, l] = z1 + h * (z2 - c1 * t * sg)
@@ -330,6 +334,7 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     if sens_mode:
         qm, qdm, qprev = (np.zeros((n, n_runs)) for _ in range(3))
         vf = np.zeros((4 * n, n_runs))
+    qddm = np.zeros((n, n_runs))     # the sensor's acceleration estimate (Context.qdd)
     cmd = tau
     if delay:
         DB = np.empty((delay + 1, n, n_runs))
@@ -337,14 +342,14 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     for k in range(n_samples):
         m = meas[:, k if n_meas > 1 else 0, :].T
         if sens_mode:
-            sense(sens_mode, q, qd, m, qm, qdm, qprev, vf, sens_step, sens_par, dt, k == 0,
-                  n, lanes)
+            sense(sens_mode, q, qd, m, qm, qdm, qddm, qprev, vf, sens_step, sens_par, dt,
+                  k == 0, n, lanes)
             seen = (qm, qdm)
         else:
             seen = (q + m[:n], qd + m[n:])
         sn = st.copy()
         law(o, g, nominal, dt, *seen, R[k], RD[k], RDD[k], st, sn, tau, dg, lanes, True,
-            ta, lim, sat)
+            ta, lim, sat, qddm)
         st = sn
         if delay:
             delay_command(DB, tau, cmd, k, delay, n, lanes)

@@ -170,6 +170,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         TC = WS[o_x + 7 * n:o_x + 8 * n]
         LIM = WS[o_x + 8 * n:o_x + 9 * n]      # the drive's limit, as the law sees it
         SAT = WS[o_x + 9 * n:o_x + 10 * n]     # what the drive cut (Context.sat)
+        QDDM = WS[o_x + 10 * n:o_x + 11 * n]   # the measured acceleration (Context.qdd)
         K = WS[o_k:o_k + 10 * n].reshape((10, n, LW))
         Wp = WS[o_pw:o_pw + NW * n].reshape((NW, n, LW))
         Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
@@ -210,6 +211,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                     PHIb[i, l] = phi[b if phi.shape[0] > 1 else 0, i]
                     ta[i, l] = 0.0
                     SAT[i, l] = 0.0
+                    QDDM[i, l] = 0.0
                     LIM[i, l] = act_lim[i] if sat_on else np.inf
                 alive[l] = l < nl
             ML.reset_lanes(FA, IA, n, nl)
@@ -227,7 +229,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                         b = b0 + min(l, nl - 1)
                         for i in range(2 * n):
                             NZ[i, l] = meas[b, km, i]
-                        engine.sense(sens_mode, q, qd, NZ, qm, qdm, QP, VF, sens_step,
+                        engine.sense(sens_mode, q, qd, NZ, qm, qdm, QDDM, QP, VF, sens_step,
                                      sens_par, dt, k == 0, n, l)
                 rec_now = rec_every > 0 and k % rec_every == 0
                 diag = rec_now

@@ -105,6 +105,7 @@ def simulate_arm(controller, reference, disturbance, plant, *, duration, control
                                  "generic arm use scale or payload", show_value=False)
     act = checked_actuator(actuator, n)
     sen = checked_sensor(sensor, n, measurement)
+    controller.check_sensor(sen)
     if not explicit and friction is not None and friction.vector()[0]:
         raise ParameterError("friction", "of a generic arm is set in its arm file (viscous, "
                              "coulomb per link)", show_value=False)

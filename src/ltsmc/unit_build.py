@@ -187,7 +187,8 @@ def _law_body(jit_law, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, 
                        numba.carray(units.as_ptr(prd), (n_c,)),
                        numba.carray(units.as_ptr(prdd), (n_c,)), W[o_st:o_st + ns],
                        W[o_sn:o_sn + ns], W[4 * n_c:5 * n_c], tanh_c, diag != 0,
-                       W[5 * n_c:6 * n_c], W[8 * n_c:9 * n_c], W[9 * n_c:10 * n_c])
+                       W[5 * n_c:6 * n_c], W[8 * n_c:9 * n_c], W[9 * n_c:10 * n_c],
+                       W[10 * n_c:11 * n_c])
         run_law(c, W, model(W, ws, ops))
 
     law_fn.__qualname__ = law_fn.__name__ = f"law_{name}"

@@ -131,6 +131,11 @@ class Controller:
         over the loop's delay (implicit and discrete-time SMC) take ``delay``."""
         return {}
 
+    def check_sensor(self, sensor) -> None:
+        """Refuse, naming the key, a sensor (:class:`ltsmc.sensors.Sensor`) that does not
+        give what this law reads from its context: nothing by default; a law that reads
+        the measured acceleration ``c.qdd`` needs Levant's second-order differentiator."""
+
     def gains_layout(self) -> dict[str, tuple[int, int]]:
         """``name -> (offset, width)`` in :meth:`gains_vector` for this controller's arm."""
         out, k = {}, 0

@@ -7,8 +7,10 @@ controller class's ``law_n``.  It reads
   law's discrete options (ints, :meth:`Controller.options`), the measured ``c.q[i, l]``,
   ``c.qd[i, l]``, the reference ``c.r[i]``, ``c.rd[i]``, ``c.rdd[i]``, the law's state
   ``c.st[j, l]``, the torque the drive applied over the previous sample ``c.ta[i, l]``,
-  the drive's torque limit ``c.lim[i, l]`` (inf: none) and whether the drive cut that
-  sample's command, ``c.sat[i, l]`` (+1 from above, -1 from below, 0); it writes the new state
+  the drive's torque limit ``c.lim[i, l]`` (inf: none), whether the drive cut that
+  sample's command, ``c.sat[i, l]`` (+1 from above, -1 from below, 0), and the second-order
+  differentiator's acceleration estimate ``c.qdd[i, l]`` (zeros from other sensors); it
+  writes the new state
   ``c.sn[j, l]`` and the torque ``c.tau[i, l]``;
 * ``g``, the gains by the names the class declares in ``gains`` (``g.lam[i, l]``; a
   gain of width 1 is ``g.K_alpha[0, l]``);
@@ -84,6 +86,9 @@ class Context(NamedTuple):
     #                         (inf: none), from [actuator] torque_limit
     sat: np.ndarray = None  # (n, lanes) +1 / -1 where the drive cut the previous command
     #                         from above / below (saturation, speed line, rate), else 0
+    qdd: np.ndarray = None  # (n, lanes) measured acceleration, rad/s^2: the estimate of
+    #                         [sensor] velocity = "levant", velocity_order = 2 (zeros from
+    #                         every other sensor; Controller.check_sensor refuses them)
 
 
 class Model(NamedTuple):
@@ -346,25 +351,26 @@ def law_layouts(controller) -> tuple[tuple, tuple]:
 def positional(law, layouts: tuple[tuple, tuple]):
     """A law of this interface as a function of the older positional form ``(o, g, nm, dt,
     q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh)``, for the numpy loops (``l`` is
-    ``slice(None)``), and three optional last arguments ``ta, lim, sat`` (the previous
-    applied torque, the drive's limit and its cut, :class:`Context`; zeros, inf and zeros
-    when left out); a law
-    already in the older form is called without them."""
+    ``slice(None)``), and four optional last arguments ``ta, lim, sat, qdd`` (the previous
+    applied torque, the drive's limit and its cut, the measured acceleration,
+    :class:`Context`; zeros, inf, zeros and zeros when left out); a law already in the
+    older form is called without them."""
     if not is_lanes_law(law):
-        def older(*args, ta=None, lim=None, sat=None):
-            law(*args[:15])                     # the older form takes none of the three
+        def older(*args, ta=None, lim=None, sat=None, qdd=None):
+            law(*args[:15])                     # the older form takes none of the four
         return older
     make_g = named_rows("Gains", layouts[0])[1]
     make_d = named_rows("Diagnostics", layouts[1])[1]
     fn = getattr(law, "py_func", law)
 
     def run(o, g, nm, dt, q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh, ta=None,
-            lim=None, sat=None):
+            lim=None, sat=None, qdd=None):
         ta = np.zeros_like(q) if ta is None else ta
         lim = np.full_like(q, np.inf) if lim is None else lim
         sat = np.zeros_like(q) if sat is None else sat
+        qdd = np.zeros_like(q) if qdd is None else qdd
         c = Context(int(nm[1]), dt, tuple(o), q, qd, r, rd, rdd, st, sn, tau, allow_tanh,
-                    True, ta, lim, sat)
+                    True, ta, lim, sat, qdd)
         fn(c, make_g(g), Model(*nm), make_d(dg), (l,))
 
     run.__name__ = getattr(fn, "__name__", "law")

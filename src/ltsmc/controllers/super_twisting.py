@@ -13,6 +13,21 @@ structure), chosen in practice, whose finite-time convergence Seeber & Horn prov
 directly (Automatica 84, 2017); that condition is sufficient, not necessary.
 White noise makes delta non-differentiable, so the guarantee does not strictly hold in the
 paper's noisy test.
+
+**Wind-up.**  ``anti_windup = "conditional"`` (default) holds ``z`` on a sample after the
+drive cut the command on the side its step pushes toward (the rule every integrating law
+shares, ``ltsmc.controllers._windup``); ``"none"`` always integrates.  ``"levant"`` is
+Levant's bounded-control clause (Levant 1993, eq. for the super-twisting algorithm with
+``|u| <= U``): while the control is beyond its bound, ``u1' = -u``, so the integral runs
+back toward the bound instead of holding.  Here the bound is the drive's (the law sees
+the cut, ``c.sat``), the integral is ``z`` and the control ``v``::
+
+    z <- z + k2 sign(S) dt              (the drive did not cut the previous command)
+    z <- z - (k1 |S|^(1/2) sign(S) + z) dt   (it did)
+
+Levant writes the clause for a control normalised to ``|u| <= 1``, where ``u1' = -u``
+has a rate of 1 per unit time; the same rate, 1/s, is kept here (``z`` and ``v`` are both
+accelerations).
 """
 
 from __future__ import annotations
@@ -31,6 +46,9 @@ from . import interface as li
 from .base import Controller
 
 _LAM, _K1, _K2 = 0, 1, 2      # blocks of n per-joint values
+#: the anti-windup rules of this law: the shared ones and Levant's bounded-control clause
+ANTI_WINDUP = {**li.ANTI_WINDUP, "levant": 2}
+LEVANT = ANTI_WINDUP["levant"]
 
 
 @register_jitable(**sl.JIT)
@@ -44,8 +62,14 @@ def super_twisting_law_n(c, g, m, d, lanes):
             lam = g.lam[i, l]
             s = lam * e + ed
             sg = np.sign(s)
-            z = c.st[i, l] + li.unwound(c.o[0], c, i, l, g.k2[i, l] * sg * c.dt)
-            v = g.k1[i, l] * np.sqrt(np.abs(s)) * sg + z
+            p = g.k1[i, l] * np.sqrt(np.abs(s)) * sg
+            if c.o[0] == LEVANT:             # Levant's clause: z' = -v while the drive cuts
+                cut = 1.0 * (c.sat[i, l] != 0.0)
+                z = c.st[i, l] + (1.0 - cut) * (g.k2[i, l] * sg * c.dt) \
+                    - cut * c.dt * (p + c.st[i, l])
+            else:
+                z = c.st[i, l] + li.unwound(c.o[0], c, i, l, g.k2[i, l] * sg * c.dt)
+            v = p + z
             a = c.rdd[i] + lam * ed + v
             c.sn[i, l] = z
             m.S[i, l] = s
@@ -86,11 +110,11 @@ class SuperTwisting(Controller):
         "k2": sl.log_range(0.1, 1000.0)}
 
     def __post_init__(self) -> None:
-        choice("anti_windup", self.anti_windup, tuple(li.ANTI_WINDUP))
+        choice("anti_windup", self.anti_windup, tuple(ANTI_WINDUP))
         self._resolve_joint_defaults("super-twisting")
         for name in ("lam", "k1", "k2"):
             object.__setattr__(self, name, per_joint(name, getattr(self, name), positive,
                                                      n=self.n))
 
     def options(self) -> tuple[int, ...]:
-        return (li.ANTI_WINDUP[self.anti_windup],)
+        return (ANTI_WINDUP[self.anti_windup],)

@@ -45,6 +45,14 @@ with such encoders and a sample of delay, the torque TV was 1.7e6 N m/s on joint
 against 3.0e3 at 20 Hz (the command pairing, which has no such mode, 6.9e3
 unfiltered).  The 20 Hz filter (a fiftieth of the paper's 1 kHz loop) damps it and keeps
 Hsia's range on one joint (tests/test_windup.py).
+
+**The differentiator's acceleration.**  ``acceleration = "sensor"`` replaces the speed
+difference by ``dt`` times the acceleration estimate ``z2`` of Levant's second-order
+differentiator (``[sensor] velocity = "levant"``, ``velocity_order = 2``; the law's
+context ``c.qdd``); the filter (``accel_cutoff``, 0 for none) still runs on both it and
+the paired torque.  The estimate is of the acceleration at the sample, the speed
+difference of its mean over the sample before; both are paired with the torque applied
+over that sample.
 """
 
 from __future__ import annotations
@@ -55,21 +63,23 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import choice
+from .._validation import ParameterError, choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li
 from .base import Controller
 
 
-_PAIRING = 0                        # option: 0 the applied torque, 1 the own command
+_PAIRING, _ACCEL = 0, 1             # options: the torque paired, the acceleration used
 PAIRINGS = {"applied": 0, "command": 1}
+ACCELERATIONS = {"difference": 0, "sensor": 1}
 
 
 @register_jitable(**sl.JIT)
 def tde_smc_law_n(c, g, m, d, lanes):
     """TDE-SMC (the law interface): ``H^ = tau_f - Mbar dq_f / dt`` from the filtered
-    torque paired with the measured speed change, ``tau = Mbar (qdd_d + lam ed + K_a
+    torque paired with the measured speed change (or ``dt`` times the sensor's
+    acceleration, ``acceleration = "sensor"``), ``tau = Mbar (qdd_d + lam ed + K_a
     sat(S/phi)) + H^``; no model call.  State: the previous command (n rows), the
     previous speed (n), the filtered speed change (n), the filtered torque (n), a
     started flag (1)."""
@@ -86,7 +96,11 @@ def tde_smc_law_n(c, g, m, d, lanes):
             w = 2.0 * np.pi * g.accel_cutoff[i, l] * c.dt
             a = w / (1.0 + w) + (g.accel_cutoff[i, l] == 0.0)     # 1: no filter
             pair = own * c.st[i, l] + (1.0 - own) * c.ta[i, l]
-            dq = (1.0 - a) * c.st[2 * n + i, l] + a * (c.qd[i, l] - c.st[n + i, l])
+            if c.o[_ACCEL] == 1:                # the differentiator's, over one sample
+                raw = c.qdd[i, l] * c.dt
+            else:                               # the measured speed's change
+                raw = c.qd[i, l] - c.st[n + i, l]
+            dq = (1.0 - a) * c.st[2 * n + i, l] + a * raw
             tq = (1.0 - a) * c.st[3 * n + i, l] + a * pair
             h = (1.0 - first) * (tq - mb * dq / c.dt)
             u = c.rdd[i] + lam * ed + g.K_a[i, l] * li.switch(li.SAT, s, g.phi[i, l], False)
@@ -112,6 +126,7 @@ class TDESMC(Controller):
     m_scale: tuple[float, ...] = (0.1, 0.1, 0.1)
     accel_cutoff: tuple[float, ...] = (20.0, 20.0, 20.0)
     pairing: str = "applied"
+    acceleration: str = "difference"
     model: Puma560 = field(default_factory=Puma560, compare=False, repr=False)
 
     gains: ClassVar = (("lam", "n"), ("K_a", "n"), ("phi", "n"), ("Mbar", "n"),
@@ -146,6 +161,16 @@ class TDESMC(Controller):
         self.validate_gains("tde-smc", positive=("lam", "K_a", "phi", "m_scale"),
                             nonneg=("accel_cutoff",))
         choice("pairing", self.pairing, tuple(PAIRINGS))
+        choice("acceleration", self.acceleration, tuple(ACCELERATIONS))
 
     def options(self) -> tuple[int, ...]:
-        return (PAIRINGS[self.pairing],)
+        return (PAIRINGS[self.pairing], ACCELERATIONS[self.acceleration])
+
+    def check_sensor(self, sensor) -> None:
+        """``acceleration = "sensor"`` reads Levant's second-order differentiator."""
+        if self.acceleration == "sensor" and not (
+                sensor.velocity == "levant" and sensor.velocity_order == 2):
+            raise ParameterError("controller.acceleration", 'is "sensor": it needs [sensor] '
+                                 'velocity = "levant" with velocity_order = 2 (the sensor '
+                                 'that estimates the acceleration); or give "difference"',
+                                 self.acceleration)

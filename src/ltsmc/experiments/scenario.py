@@ -353,9 +353,8 @@ def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenari
         resolved["actuator"] = act_resolved
     if sen_resolved:
         resolved["sensor"] = sen_resolved
-    if sen is not None:
-        from ..run_inputs import checked_sensor
-        checked_sensor(sen, n_joints, meas)
+    from ..run_inputs import checked_sensor
+    ctrl.check_sensor(checked_sensor(sen, n_joints, meas))
     return Scenario(name, sim, plant, reference, ctrl, dist, unc, resolved, meas, base_dir,
                     act, fric, sen)
 
