@@ -19,8 +19,8 @@ drive cut the command on the side its step pushes toward (the rule every integra
 shares, ``ltsmc.controllers._windup``); ``"none"`` always integrates.  ``"levant"`` is
 Levant's bounded-control clause (Levant 1993, the super-twisting algorithm for a
 control bounded by ``|u| <= 1``): while the control is beyond its bound, ``u1' = -u``,
-so the integral runs back toward the bound instead of holding.  Here the bound is the drive's (the law sees
-the cut, ``c.sat``), the integral is ``z`` and the control ``v``::
+so the integral runs back toward the bound instead of holding.  Here the bound is the
+drive's (the law sees the cut, ``c.sat``), the integral is ``z`` and the control ``v``::
 
     z <- z + k2 sign(S) dt              (the drive did not cut the previous command)
     z <- z - (k1 |S|^(1/2) sign(S) + z) dt   (it did)
