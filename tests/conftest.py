@@ -25,11 +25,11 @@ def tolerance_draws(rng: np.random.Generator, n: int) -> Puma560:
 
 # ---------------------------------------------------------------- what the session compiled
 # Each process records the engine units and kernels it really compiled (not loaded from the
-# disk cache) in ltsmc.kernels.COMPILED; the xdist workers hand theirs to the controller,
+# disk cache) in ltsmc.engine.kernels.COMPILED; the xdist workers hand theirs to the controller,
 # which prints them all at the end, so that a test that starts compiling shows at once.
 def _compiled() -> list:
     import sys
-    k = sys.modules.get("ltsmc.kernels")
+    k = sys.modules.get("ltsmc.engine.kernels")
     return [list(x) for x in getattr(k, "COMPILED", [])]
 
 

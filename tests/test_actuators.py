@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from ltsmc import simulate
-from ltsmc._validation import ParameterError
-from ltsmc.actuators import PUMA560_PEAK_TORQUE, Actuator
+from ltsmc.util.validation import ParameterError
+from ltsmc.plant.actuators import PUMA560_PEAK_TORQUE, Actuator
 from ltsmc.controllers import SMC
-from ltsmc.disturbances import BandLimitedWhiteNoise
-from ltsmc.metrics import metrics_from_samples
-from ltsmc.trajectory import Trajectory
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+from ltsmc.results.metrics import metrics_from_samples
+from ltsmc.results.trajectory import Trajectory
 
 NOISE = BandLimitedWhiteNoise(rms=2.0)
 STRONG = SMC(K=(300.0, 300.0, 300.0))          # asks for more than the drives give
@@ -69,7 +69,7 @@ def test_an_ideal_actuator_changes_nothing():
 def test_the_lag_is_the_exact_first_order_discretisation():
     """With a held command c the applied torque follows a_k - c = (1 - alpha)^k (a_0 - c),
     alpha = 1 - exp(-dt / T): the sampled step response of T a' = c - a."""
-    from ltsmc.engine import actuate
+    from ltsmc.engine.stages import actuate
     T, dt = 0.02, 1e-3
     mode, lim, step, alpha, vmax = Actuator(lag=T).arrays(dt)
     C = np.array([[0.0], [0.0], [0.0]])
@@ -132,7 +132,7 @@ def test_drives_on_a_generic_arm_fast_equals_reference_and_the_bounds_hold():
     (from the first sample on: the drive starts at the first command, saturated) and
     within the rate bound, and the command is recorded as tau_cmd."""
     from ltsmc import arms
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     arm = arms.load("planar-2")
     act = Actuator(torque_limit=(5.0, 3.0), rate_limit=2000.0, lag=0.005, joints=2)
     kw = dict(reference=Step(final=(1.0, 0.5), time=0.2, joints=2), duration=1.0,
@@ -160,7 +160,7 @@ def test_a_user_law_on_the_puma_with_drives_and_friction_matches_the_shipped_ker
     PUMA kernel with the same drives and friction (two different loops, one plant)."""
     import sys
     from pathlib import Path
-    from ltsmc.friction import JointFriction
+    from ltsmc.plant.friction import JointFriction
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples" / "own_law"))
     from integral_smc import IntegralSMC
     kw = dict(duration=2.0, disturbance=NOISE, seed=2, actuator=CASES["limit"],

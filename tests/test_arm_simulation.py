@@ -1,13 +1,15 @@
-"""Every law on every arm: the n-joint simulator (``engine_arm``), its engines and inputs."""
+"""Every law on every arm: the n-joint simulator (``engine.compiled``), its engines and inputs."""
 
 import numpy as np
 import pytest
 
-from ltsmc import arms, simulate
-from ltsmc._validation import ParameterError
+from ltsmc import arms
+
+from ltsmc import simulate
+from ltsmc.util.validation import ParameterError
 from ltsmc.controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, SuperTwisting
-from ltsmc.disturbances import BandLimitedWhiteNoise
-from ltsmc.references import Step
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+from ltsmc.plant.references import Step
 
 from test_inloop_metrics import assert_metrics_equal
 
@@ -99,8 +101,8 @@ def test_plant_uncertainty_on_a_generic_arm(planar):
     torque on planar-2 at q = 0 (tip at x = 2 m, gravity along -y) is p g (2, 1) N m; both
     engines agree with a payload; the tolerance draw varies the plant per run."""
     from ltsmc.arms import Arm
-    from ltsmc.references import Step
-    from ltsmc.uncertainty import Scale, Tolerance, WithPayload
+    from ltsmc.plant.references import Step
+    from ltsmc.plant.uncertainty import Scale, Tolerance, WithPayload
     rng = np.random.default_rng(0)
     desc = planar.description
     same = Scale(1.0).apply_arm(desc, rng)
@@ -134,8 +136,8 @@ def test_plant_uncertainty_on_a_generic_arm(planar):
 def test_measurement_noise_on_a_generic_arm(planar):
     """The controller of planar-2 sees noisy q and qd (n = 2 joints); both engines agree
     bit for bit; the noise changes the run; a 3-joint noise on a 2-joint arm is one line."""
-    from ltsmc.disturbances import MeasurementNoise
-    from ltsmc.references import Step
+    from ltsmc.plant.disturbances import MeasurementNoise
+    from ltsmc.plant.references import Step
     noise = MeasurementNoise(q_std=1e-3, qd_std=(1e-2, 2e-2), joints=2)
     kw = dict(reference=Step(final=(1.0, 0.5), time=0.2, joints=2), duration=0.6, batch=2,
               seed=3)
@@ -195,7 +197,7 @@ def test_blocks_of_runs_equal_the_reference_and_single_runs():
     """LANES + 6 runs span two blocks of the lane-blocked kernel (a full one and a partial
     6): every run, each with its own disturbance, equals the numpy loop's and the same run
     simulated alone, to the bit (lanes do not depend on their block or its width)."""
-    from ltsmc.engine_arm import LANES
+    from ltsmc.engine.compiled import LANES
     arm = arms.load("puma560-6")
     runs = LANES + 6
     ref = Step(initial=tuple(np.mean(arm.qlim, axis=1)), final=tuple(np.mean(arm.qlim, axis=1)
@@ -238,7 +240,7 @@ def test_the_one_sample_layer_warning_is_the_controllers_not_a_batch_of_gains():
     gains, and warns of none."""
     import warnings
     from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
-    from ltsmc.simulate import simulate_metrics
+    from ltsmc.engine.run import simulate_metrics
     sc = load_scenario(shipped_scenario_path("panda-real-quintic")).replace(
         {"simulation.duration": 0.01})
     with pytest.warns(UserWarning, match="crosses the boundary layer in one sample"):
@@ -257,8 +259,8 @@ def test_a_sinusoidal_disturbance_has_as_many_joints_as_its_amplitudes():
     PUMA's 3 joints and the run refused): the recorded disturbance is the formula."""
     import math
     from ltsmc import arms
-    from ltsmc.disturbances import SinusoidalDisturbance
-    from ltsmc.references import Step
+    from ltsmc.plant.disturbances import SinusoidalDisturbance
+    from ltsmc.plant.references import Step
     arm = arms.load("planar-2")
     d = SinusoidalDisturbance(amplitude=(1.0, 0.5), frequency=(0.5, 2.0), phase=(0.0, 1.0))
     tr = simulate(SMC(model=arm), Step(final=(0.2, 0.1), time=0.1, joints=2), d, arm,

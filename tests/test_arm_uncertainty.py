@@ -4,12 +4,14 @@ run's own stream (the controller's model unchanged), in simulations and scenario
 import numpy as np
 import pytest
 
-from ltsmc import arms, simulate
-from ltsmc._validation import ParameterError
+from ltsmc import arms
+
+from ltsmc import simulate
+from ltsmc.util.validation import ParameterError
 from ltsmc.controllers import SMC
-from ltsmc.references import Step
-from ltsmc.run_inputs import run_streams
-from ltsmc.uncertainty import Tolerance
+from ltsmc.plant.references import Step
+from ltsmc.engine.inputs import run_streams
+from ltsmc.plant.uncertainty import Tolerance
 
 
 def test_each_run_draws_its_own_links_within_the_bounds_from_its_stream():

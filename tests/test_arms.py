@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from ltsmc import arms
-from ltsmc._validation import ParameterError
+from ltsmc.util.validation import ParameterError
 from ltsmc.arms.arm import lock_joints
 from ltsmc.arms.description import ArmDescription, Link
 from ltsmc.arms.interop import to_roboticstoolbox as to_rtb

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 
 from ltsmc.controllers import LTSMC, SMC
-from ltsmc.disturbances import BandLimitedWhiteNoise
-from ltsmc.simulate import simulate
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+from ltsmc.engine.run import simulate
 
 FIELDS = {"wall_s", "ratios", "compile_or_cache_load_s", "sim_seconds_per_wall_second",
           "ns_per_model_evaluation", "whole_run_peak_rss_mb", "baseline_python_loop_rate",
@@ -83,7 +83,7 @@ def test_a_longer_larger_batch_begins_with_the_runs_of_a_shorter_smaller_one():
 def test_bench_arm_rows_and_the_explicit_model_refused():
     from importlib.util import find_spec
 
-    from ltsmc.bench_arm import format_arm_report, run_arm_bench
+    from ltsmc.bench.arm import format_arm_report, run_arm_bench
     r = run_arm_bench("planar-2", states=50, repeat=1, batch=4, duration=0.2, fused=False)
     has_rtb = find_spec("roboticstoolbox") is not None
     assert set(r["per_evaluation_us"]) == {"compiled_fd_us", "numpy_fd_us"} | (
@@ -109,7 +109,7 @@ def test_bench_cold_times_each_provider_on_an_empty_cache_of_its_own(monkeypatch
     import os
     from pathlib import Path
 
-    from ltsmc import bench_cold
+    from ltsmc.bench import cold
     seen = []
     walls = iter([50.0, 3.0, 2.5, 6.0, 20.0, 2.0, 2.2, 4.5])
 
@@ -123,10 +123,10 @@ def test_bench_cold_times_each_provider_on_an_empty_cache_of_its_own(monkeypatch
         (cache / "kernel.nbi").write_text("")          # the first run fills its cache
         return next(walls), 100.0                      # wall, peak RSS
 
-    monkeypatch.setattr(bench_cold, "_process", fake_process)
+    monkeypatch.setattr(cold, "_process", fake_process)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "users-cache"))
-    rows = bench_cold.cold_compile()
-    assert list(rows) == list(bench_cold.COLD_SCENARIOS)
+    rows = cold.cold_compile()
+    assert list(rows) == list(cold.COLD_SCENARIOS)
     first, second = rows.values()
     assert (first["cold_s"], first["warm_s"], first["compile_s"]) == (50.0, 2.5, 47.5)
     assert (second["cold_s"], second["warm_s"], second["compile_s"]) == (20.0, 2.0, 18.0)
@@ -141,7 +141,7 @@ def test_bench_cold_times_each_provider_on_an_empty_cache_of_its_own(monkeypatch
                for _, _, s in (seen[0], seen[4]))
     assert all('type = "super-twisting"' in s for _, _, s in (seen[3], seen[7]))
     assert 'arm = "puma560-6"' in seen[4][2] and "[robot]" not in seen[0][2]
-    text = bench_cold.format_cold_report(rows)
+    text = cold.format_cold_report(rows)
     assert "47.50" in text and "puma560-6-smc" in text and "unit: the core" in text
     assert "a new law (super-twisting) on the compiled engine: 3.50 s" in text
     assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "users-cache")

@@ -11,7 +11,7 @@ import pytest
 
 from ltsmc.cli import main
 from ltsmc.experiments import load_scenario, parse_scenario, shipped_scenarios
-from ltsmc.trajectory import Trajectory
+from ltsmc.results.trajectory import Trajectory
 
 BAD = [
     ("[controller]\nphi = -0.1\n", "controller.phi: must be > 0 (got -0.1)"),
@@ -139,7 +139,7 @@ def test_record_metrics_mode_chunks_runs_and_matches_full_recording(tmp_path, ca
     assert not (tmp_path / "o" / "trajectory.npz").exists()
     recs = json.loads((tmp_path / "o" / "metrics.json").read_text())["records"]
     assert len(recs) == 70 * 3
-    from ltsmc.metrics import compute_metrics
+    from ltsmc.results.metrics import compute_metrics
     full = compute_metrics(parse_scenario(tomllib.loads(text.replace('"metrics"', '"full"'))).run())
     got = np.array([r["rms_full"] for r in recs]).reshape(70, 3)
     np.testing.assert_array_equal(got, full.rms_full)
@@ -181,11 +181,25 @@ def test_help_and_scenarios_list_load_no_simulator():
     assert res.stdout.strip() == ""
 
 
-def test_package_names_are_the_functions_even_after_submodule_imports():
-    import ltsmc.simulate  # noqa: F401  (sets the package attribute to the submodule)
+def test_package_names_are_the_functions_and_no_module_shares_their_name():
+    import importlib.util
     import ltsmc
+    import ltsmc.engine.run
     from ltsmc import simulate
-    assert callable(simulate) and ltsmc.simulate is simulate
+    assert callable(simulate) and ltsmc.simulate is simulate is ltsmc.engine.run.simulate
+    assert importlib.util.find_spec("ltsmc.simulate") is None
+
+
+def test_the_public_modules_of_the_flat_layout_are_the_layered_ones():
+    """``import ltsmc.references`` (the layout before the layers) is the same module as
+    ``ltsmc.plant.references``, for every module the docs named that way."""
+    import importlib
+    import ltsmc
+    for old, new in ltsmc.MOVED.items():
+        assert importlib.import_module(old) is importlib.import_module(new), old
+    from ltsmc.references import Step
+    from ltsmc.plant.references import Step as Step2
+    assert Step is Step2
 
 
 def test_readme_python_snippet_runs_and_imports_only_what_it_uses(tmp_path, monkeypatch):
@@ -265,7 +279,8 @@ def test_plot_compares_saved_runs(tmp_path, capsys):
 
 
 def test_plotting_functions_take_trajectories_or_labelled_pairs():
-    from ltsmc import plotting, simulate
+    from ltsmc.results import plotting
+    from ltsmc import simulate
     from ltsmc.controllers import SMC
     tr = simulate(SMC(), duration=1.2, batch=2)
     for fig in (plotting.joint_figure([tr]), plotting.compare_figure(tr, "tau"),

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from ltsmc.controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, SuperTwisting
-from ltsmc.disturbances import BandLimitedWhiteNoise, SinusoidalDisturbance
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise, SinusoidalDisturbance
 from ltsmc.models import Puma560
-from ltsmc.simulate import simulate
-from ltsmc._validation import ParameterError
+from ltsmc.engine.run import simulate
+from ltsmc.util.validation import ParameterError
 
 STEP_ROW = 1000  # t = 1 s at 1 ms
 NOISE = BandLimitedWhiteNoise(rms=2.0, hold=0.1)
@@ -127,7 +127,7 @@ def test_ltsmc_with_large_k_alpha_is_sign_switching_smc():
     assert np.all(lt.diagnostics["alpha"][0, STEP_ROW:] == 1.0)
     np.testing.assert_array_equal(lt.q, smc.q)
     np.testing.assert_array_equal(lt.tau, smc.tau)
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     kw = dict(duration=5.0, disturbance=NOISE, seed=4, reference=Step(time=0.0))
     lt = simulate(LTSMC(K_alpha=10.0), **kw)
     np.testing.assert_array_equal(lt.q, simulate(SMC(switching="sign"), **kw).q)

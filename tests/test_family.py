@@ -12,10 +12,10 @@ from ltsmc.controllers import (DOBSMC, SMC, TDESMC, ExponentialReaching, FastTer
                                FixedTimeSMC, FuzzySMC, IntegralSMC, ComputedTorque,
                                NonsingularTerminalSMC, PowerRateReaching, QuasiContinuous,
                                TerminalSMC, Twisting, registry)
-from ltsmc.disturbances import BandLimitedWhiteNoise, SinusoidalDisturbance
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise, SinusoidalDisturbance
 from ltsmc.models import Puma560
-from ltsmc.references import Sine, Step
-from ltsmc.simulate import SimulationError, simulate
+from ltsmc.plant.references import Sine, Step
+from ltsmc.engine.run import SimulationError, simulate
 
 STEP_ROW = 1000                                  # the paper's step at t = 1 s, 1 ms samples
 NOISE = BandLimitedWhiteNoise(rms=2.0, hold=0.1)
@@ -318,7 +318,7 @@ def test_slotine_li_lyapunov_function_falls_by_exactly_the_damping(factor):
     theta~ never rises and falls by the integral of S^T K_D S (to 0.5 %, the sampling); the
     adaptation tracks better than the same law with its estimates frozen."""
     from ltsmc.controllers import SlotineLi
-    from ltsmc.uncertainty import Scale
+    from ltsmc.plant.uncertainty import Scale
     law = SlotineLi(gamma=0.2, theta_bounds=(0.0, 10.0))
     tr = _run(law, reference=SMOOTH, duration=10.0, uncertainty=Scale(factor))
     V, spent = _slotine_li_energy(law, tr, (factor, 1.0))

@@ -8,10 +8,12 @@ import warnings
 
 import pytest
 
-from ltsmc import arms, simulate
-from ltsmc._validation import ParameterError
+from ltsmc import arms
+
+from ltsmc import simulate
+from ltsmc.util.validation import ParameterError
 from ltsmc.controllers import SMC
-from ltsmc.references import Step
+from ltsmc.plant.references import Step
 
 
 def test_an_arm_without_a_reference_is_an_error_naming_reference():
@@ -35,7 +37,7 @@ def test_a_layer_crossed_in_one_sample_is_warned_about_with_the_way_out():
 
 def test_a_compile_is_announced_on_a_terminal_only_when_nothing_is_cached(tmp_path,
                                                                           monkeypatch):
-    import ltsmc.kernels as EA
+    import ltsmc.engine.kernels as EA
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -59,7 +61,7 @@ def test_a_compile_is_announced_on_a_terminal_only_when_nothing_is_cached(tmp_pa
 
 
 def test_written_files_have_the_mode_open_gives_not_0600(tmp_path):
-    from ltsmc.trajectory import atomic_write_text
+    from ltsmc.results.trajectory import atomic_write_text
     atomic_write_text(tmp_path / "report.html", "<html></html>")
     mask = os.umask(0)
     os.umask(mask)
@@ -68,7 +70,7 @@ def test_written_files_have_the_mode_open_gives_not_0600(tmp_path):
 
 def test_the_kernel_key_covers_every_module_of_kernel_code():
     """The kernels' cache key hashes the modules whose text names register_jitable or
-    njit (_kernelcache.source_digest): the loops, the laws, the models, the metrics and
+    njit (util.kernelcache.source_digest): the loops, the laws, the models, the metrics and
     the sensor and drive stages must all be among them, or an edit of one would load a
     stale kernel."""
     from pathlib import Path
@@ -77,9 +79,10 @@ def test_the_kernel_key_covers_every_module_of_kernel_code():
     root = Path(ltsmc.__file__).resolve().parent
     covered = {f.relative_to(root).as_posix() for f in root.rglob("*.py")
                if b"register_jitable" in f.read_bytes() or b"njit" in f.read_bytes()}
-    for f in ("engine.py", "engine_arm.py", "unit_build.py", "units.py", "providers.py",
-              "metrics_loop.py",
-              "metric_registry.py", "arms/_rbd.py", "arms/_kinematics.py", "_trig.py",
+    for f in ("engine/stages.py", "engine/compiled.py", "engine/build.py",
+              "controllers/buffer.py", "engine/providers.py", "engine/metrics_loop.py",
+              "results/metric_registry.py", "arms/_rbd.py", "arms/_kinematics.py",
+              "util/trig.py",
               "models/_puma560_formulas.py", "controllers/smc.py", "controllers/ltsmc.py",
               "controllers/interface.py", "controllers/_sliding.py"):
         assert f in covered, f

@@ -12,13 +12,13 @@ import pytest
 
 from ltsmc import simulate
 from ltsmc.controllers import SMC, LTSMC, AdaptiveSMC, ComputedTorque, SuperTwisting
-from ltsmc.disturbances import BandLimitedWhiteNoise
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise
 from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
-from ltsmc.metrics import METRIC_FIELDS, metrics_from_samples
+from ltsmc.results.metrics import METRIC_FIELDS, metrics_from_samples
 from ltsmc.models import Puma560, Puma560Constants
-from ltsmc.references import Quintic, Sine, Step
-from ltsmc.simulate import SimulationError, simulate_metrics
-from ltsmc.uncertainty import Tolerance
+from ltsmc.plant.references import Quintic, Sine, Step
+from ltsmc.engine.run import SimulationError, simulate_metrics
+from ltsmc.plant.uncertainty import Tolerance
 
 NOISE = BandLimitedWhiteNoise(rms=2.0, hold=0.1)
 LAWS = [SMC(), SMC(switching="sign", surface="pid"), SMC(switching="tanh"), LTSMC(),
@@ -150,7 +150,7 @@ _NEW_METRIC = '''
 import json, sys
 import numpy as np
 from numba.extending import register_jitable
-import ltsmc.metric_registry as MR
+import ltsmc.results.metric_registry as MR
 
 
 @register_jitable(error_model="numpy")
@@ -162,10 +162,12 @@ MR.METRICS = MR.METRICS + (MR.Metric(
     "max_abs_error", "rad", "largest |e| after the step", "post",
     lambda w: np.max(np.abs(w.e)), _update, lambda fa, ia, s: fa[:, 0], floats=(0.0,)),)
 
-from ltsmc import arms, simulate
+from ltsmc import arms
+
+from ltsmc import simulate
 from ltsmc.controllers import ComputedTorque
-from ltsmc.metrics import METRIC_UNITS, metrics_from_samples
-from ltsmc.references import Step
+from ltsmc.results.metrics import METRIC_UNITS, metrics_from_samples
+from ltsmc.plant.references import Step
 kw = dict(reference=Step(final=(1.0, 0.5), time=0.2, joints=2), duration=1.0, batch=2)
 ctrl = ComputedTorque(model=arms.load("planar-2"))
 fast = simulate(ctrl, **kw)

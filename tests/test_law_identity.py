@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 from numba.extending import register_jitable
 
-from ltsmc import engine_arm, kernels, simulate
-from ltsmc._validation import ParameterError
+from ltsmc.engine import compiled
+
+from ltsmc.engine import kernels
+
+from ltsmc import simulate
+from ltsmc.util.validation import ParameterError
 from ltsmc.controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, SuperTwisting
 
 
@@ -106,5 +110,5 @@ def test_writes_beyond_the_declared_diagnostics_are_caught(engine):
 def test_every_shipped_law_is_written_once_in_the_interface(cls):
     """No 3-joint twin, no law id: one law function of the interface form per class."""
     from ltsmc.controllers import interface as li
-    assert engine_arm.is_shipped(cls()) and li.is_lanes_law(cls.law_n)
+    assert compiled.is_shipped(cls()) and li.is_lanes_law(cls.law_n)
     assert not hasattr(cls, "law") and not hasattr(cls, "law_id")

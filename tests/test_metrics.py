@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from ltsmc.controllers import ComputedTorque, SMC
-from ltsmc.metrics import (compute_metrics, high_frequency_power, overshoot_pct, rise_time,
+from ltsmc.results.metrics import (compute_metrics, high_frequency_power, overshoot_pct, rise_time,
                            settling_time, sign_change_rate, total_variation_rate)
-from ltsmc.simulate import simulate
+from ltsmc.engine.run import simulate
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")
@@ -116,11 +116,12 @@ def test_batched_spectra_equal_the_per_run_periodogram_on_an_arm():
     """The n-joint path takes hf_power from one batched FFT per joint; it equals scipy's
     periodogram run by run to rounding, on every joint of a 2-joint arm, and every other
     metric is untouched."""
-    from ltsmc import arms, simulate
+    from ltsmc import arms
+    from ltsmc import simulate
     from ltsmc.controllers import SMC
-    from ltsmc.disturbances import BandLimitedWhiteNoise
-    from ltsmc.metrics import METRIC_FIELDS, metrics_from_samples
-    from ltsmc.references import Step
+    from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+    from ltsmc.results.metrics import METRIC_FIELDS, metrics_from_samples
+    from ltsmc.plant.references import Step
     arm = arms.load("planar-2")
     tr = simulate(SMC(model=arm, switching="sign"), reference=Step(final=(1.0, 0.5),
                   time=0.2, joints=2), disturbance=BandLimitedWhiteNoise(rms=0.4),
@@ -140,7 +141,7 @@ def test_the_boundary_layer_is_each_law_s_own_declaration_not_a_name_in_metrics(
     for AdaptiveSMC; the simulator records it in the trajectory's info, where the
     metrics read it (they know no controller)."""
     from ltsmc.controllers import SMC, AdaptiveSMC
-    from ltsmc.metrics import _phi_rows, boundary_layer_rows
+    from ltsmc.results.metrics import _phi_rows, boundary_layer_rows
     for c, want in ((SMC(switching="sat", phi=0.2), (0.2,) * 3),
                     (SMC(switching="sign"), None), (AdaptiveSMC(phi=0.3), (0.3,) * 3)):
         info = simulate(c, duration=0.01, engine_name="reference").info
@@ -160,7 +161,7 @@ def test_tv_per_second_scales_with_the_control_rate_and_hf_power_does_not():
     measure shown beside TV in tuning sweeps."""
     from ltsmc import simulate
     from ltsmc.controllers import SMC
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     ctrl, ref = SMC(switching="sign", lam=[5.0, 5.0, 5.0]), Step(final=0.1)
     a, b = (simulate(ctrl, ref, duration=3.0, control_dt=dt).metrics for dt in (1e-3, 5e-4))
     np.testing.assert_allclose(b.tv_per_s / a.tv_per_s, 2.0, rtol=0.02)

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ltsmc.models import POSES, Puma560, Puma560Constants
-from ltsmc._validation import ParameterError
+from ltsmc.util.validation import ParameterError
 from conftest import random_q, tolerance_draws
 
 angles = arrays(np.float64, (3,), elements=st.floats(-2 * np.pi, 2 * np.pi))

@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from ltsmc.actuators import PUMA560_PEAK_TORQUE
+from ltsmc.plant.actuators import PUMA560_PEAK_TORQUE
 from ltsmc.experiments.physics import (JOINT_RANGE_DEG, bang_bang, constant_acceleration_rise,
                                        coupled_layer_offsets,
                                        fastest_constant_acceleration_rise, k_limited_rise,
                                        sign_offset_bound, switching_acceleration_bound,
                                        time_optimal_rise)
 from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
-from ltsmc.metrics import rise_time
+from ltsmc.results.metrics import rise_time
 from ltsmc.models import Puma560, Puma560Constants
 
 
@@ -107,7 +107,7 @@ def test_time_optimal_switch_stops_the_joint_exactly_at_the_target():
     """With gravity: the switch (from the work-energy balance) is the root of 'where the
     joint stops' found by bisection on an independent integration, the joint stops at the
     target (or at +5 %), and the 10-90 % rise measured on that sampled trajectory with
-    ltsmc.metrics.rise_time is the bound's."""
+    ltsmc.results.metrics.rise_time is the bound's."""
     from scipy.optimize import brentq
     model = Puma560()
     for j in (1, 2):                                      # the joints with gravity

@@ -22,7 +22,7 @@ from ltsmc.arms.urdf import read_urdf  # noqa: E402
 
 
 def _robots_dir() -> Path:
-    from ltsmc._validation import ParameterError
+    from ltsmc.util.validation import ParameterError
     from ltsmc.arms.urdf import robot_data_dir
     try:
         return robot_data_dir()
@@ -160,7 +160,7 @@ def test_each_robot_runs_smc_and_computed_torque_from_a_scenario_and_is_drawn(ro
     is checked above, the compiled engine on other arms), both laws track a small step;
     ``ltsmc arm show`` draws the chain."""
     from ltsmc.cli import main
-    from ltsmc.trajectory import Trajectory
+    from ltsmc.results.trajectory import Trajectory
     name, rel, base, tip, n = robot
     arm = arms.Arm(_read(_robots_dir() / rel, base, tip))
     lo, hi = arm.qlim[:, 0], arm.qlim[:, 1]

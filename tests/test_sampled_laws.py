@@ -13,10 +13,10 @@ import pytest
 from ltsmc import ParameterError
 from ltsmc.controllers import (SMC, DiscreteReaching, DiscreteSMC, ImplicitSMC,
                                ImplicitSuperTwisting, SuperTwisting, registry)
-from ltsmc.disturbances import BandLimitedWhiteNoise
-from ltsmc.references import Step
-from ltsmc.sensors import Sensor
-from ltsmc.simulate import simulate
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+from ltsmc.plant.references import Step
+from ltsmc.plant.sensors import Sensor
+from ltsmc.engine.run import simulate
 
 H = 1e-3                                   # the paper's control period
 STEP_ROW = 1000                            # the paper's step at t = 1 s

@@ -1,4 +1,4 @@
-"""What the controller measures (ltsmc.sensors) and the drives' speed limit: each stage
+"""What the controller measures (ltsmc.plant.sensors) and the drives' speed limit: each stage
 against its equation, both engines equal, on the PUMA and on a generic arm, and the
 closed-loop properties a reviewer asks for (a delay makes a sign law chatter more; a
 speed limit bounds the joint's speed)."""
@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 
 from ltsmc import simulate
-from ltsmc._validation import ParameterError
-from ltsmc.actuators import PUMA560_PEAK_TORQUE, Actuator
+from ltsmc.util.validation import ParameterError
+from ltsmc.plant.actuators import PUMA560_PEAK_TORQUE, Actuator
 from ltsmc.controllers import SMC
 from ltsmc.controllers.smc import smc_law_n
 from numba.extending import register_jitable
-from ltsmc.engine import actuate, delay_command, sense
+from ltsmc.engine.stages import actuate, delay_command, sense
 from ltsmc.experiments.scenario import parse_scenario
-from ltsmc.disturbances import MeasurementNoise
-from ltsmc.sensors import Sensor
+from ltsmc.plant.disturbances import MeasurementNoise
+from ltsmc.plant.sensors import Sensor
 
 KW = dict(duration=2.0, batch=2)
 
@@ -123,7 +123,7 @@ def test_the_speed_limit_is_a_torque_speed_line():
 
 # ------------------------------------------------------------- Levant's differentiator
 def _levant(q, qd0, h, L, order, taylor=True, acceleration=False):
-    """Levant's differentiator written out here from its equations (``ltsmc.sensors``),
+    """Levant's differentiator written out here from its equations (``ltsmc.plant.sensors``),
     independently of the engine: the velocity it gives at each sample (and the
     acceleration ``z2``, with ``acceleration``); ``taylor=False`` drops Livne & Levant's
     term h^2/2 z2 (the broken variant)."""
@@ -248,7 +248,7 @@ def test_levant_on_the_shipped_encoder_estimates_the_velocity_better_than_the_di
     delay): the second-order differentiator (L = 300 rad/s^3) gives the velocity with a
     fifth to two thirds of the difference's rms error (measured: 0.24, 0.19, 0.63), and a
     smaller largest error than the difference filtered at 20 Hz."""
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
 
     def error(**sensor):
         sen = Sensor(encoder_counts=2 ** 18, delay=1, **sensor)
@@ -267,7 +267,7 @@ def test_levant_on_the_shipped_encoder_estimates_the_velocity_better_than_the_di
 
 @pytest.mark.parametrize("arm", ["puma", "planar-2", "puma560-6", "panda"])
 def test_both_engines_agree_with_levants_differentiator(arm):
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     from ltsmc.arms import load
     order = 2 if arm in ("puma", "puma560-6") else 1
     if arm == "puma":
@@ -292,7 +292,7 @@ def test_both_engines_agree_with_levants_differentiator(arm):
 
 @pytest.mark.parametrize("arm", ["puma", "planar-2"])
 def test_both_engines_agree_with_every_stage_on(arm):
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     sen = Sensor(encoder_counts=2 ** 14, velocity="difference", velocity_cutoff=80.0,
                  delay=2, joints=3 if arm == "puma" else 2)
     meas = MeasurementNoise(q_std=1e-4, qd_std=0.0, joints=sen.joints)
@@ -328,7 +328,7 @@ def test_a_delay_makes_a_sign_law_chatter_more():
     more than 2x (measured: 3-4x), and slows its switching (the limit cycle lengthens):
     so the torque's total variation per second *falls* although the arm chatters more, a
     reason TV per second is not the whole story (docs/tuning.md)."""
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     ctrl, ref = SMC(switching="sign", lam=[5.0, 5.0, 5.0]), Step(final=0.1)
     runs = [simulate(ctrl, ref, sensor=Sensor(delay=d), duration=3.0) for d in (0, 1)]
     band = [np.ptp(tr.diagnostics["S"][0, -1000:], axis=0) for tr in runs]
@@ -342,7 +342,7 @@ def test_the_speed_limit_bounds_the_waist_on_a_fast_step():
     """A high-gain SMC throws the waist at its target (6.5 rad/s within the torque
     limit); under the torque-speed line it stays at the speed limit (within the speed one
     held sample adds: the torque is set at t_k), and it still gets there."""
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     ctrl = SMC(gain_units="acceleration", K=[200.0] * 3, lam=[10.0] * 3, phi=[0.5] * 3)
     ref = Step(final=[1.5, 0.0, 0.0])
     vlim = 2.0

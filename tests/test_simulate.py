@@ -6,15 +6,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ltsmc import engine
+from ltsmc.engine import stages
 from ltsmc.controllers import SMC, LTSMC, AdaptiveSMC, ComputedTorque, SuperTwisting
-from ltsmc.disturbances import BandLimitedWhiteNoise, hold_ratio
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise, hold_ratio
 from ltsmc.models import Puma560, Puma560Constants
-from ltsmc.references import Quintic, Sine, Step
-from ltsmc.run_inputs import run_streams
-from ltsmc.simulate import SimulationError, simulate
-from ltsmc.uncertainty import Tolerance
-from ltsmc._validation import ParameterError
+from ltsmc.plant.references import Quintic, Sine, Step
+from ltsmc.engine.inputs import run_streams
+from ltsmc.engine.run import SimulationError, simulate
+from ltsmc.plant.uncertainty import Tolerance
+from ltsmc.util.validation import ParameterError
 
 P = Puma560().params
 NOISE = BandLimitedWhiteNoise(rms=2.0, hold=0.1)
@@ -27,7 +27,7 @@ def free_motion(h: float, t_end: float, q0=(0.2, -0.4, 0.9), qd0=(1.0, -0.5, 0.8
     n = round(t_end / h)
     hist = [np.concatenate([q, qd])]
     for _ in range(n):
-        engine.integrate(P, q, qd, *tau, h, 1)
+        stages.integrate(P, q, qd, *tau, h, 1)
         hist.append(np.concatenate([q, qd]))
     return np.array(hist)
 
@@ -67,7 +67,7 @@ def test_the_engines_rk4_converges_with_order_four(engine_name):
 
 
 def test_the_test_integrator_is_the_engines_to_rounding():
-    """``engine.integrate`` (the 3-joint RK4 the energy tests below use) computes the
+    """``stages.integrate`` (the 3-joint RK4 the energy tests below use) computes the
     engine's step: one fall, both ways, agree to rounding."""
     tr = _fall(4, "reference", duration=0.2)
     x = free_motion(0.05 / 4, 0.2, q0=tuple(tr.q[0, 0]), qd0=tuple(tr.qd[0, 0]))
@@ -120,7 +120,7 @@ def test_row_k_holds_state_and_the_torque_applied_after_it():
     tr = simulate(SMC(), duration=0.01, disturbance=NOISE, seed=3)
     q, qd = tr.q[0, 0].copy(), tr.qd[0, 0].copy()
     u = tr.tau[0, 0] + tr.d[0, 0]
-    engine.integrate(P, q, qd, *u, 0.001, 1)
+    stages.integrate(P, q, qd, *u, 0.001, 1)
     np.testing.assert_array_equal(q, tr.q[0, 1])
     tau0 = SMC().step(np.zeros(3), tr.q[0, 0], tr.qd[0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], 1e-3)
     np.testing.assert_array_equal(tau0.tau[0], tr.tau[0, 0])
@@ -226,22 +226,22 @@ def test_references_have_analytic_derivatives():
 
 def test_inputs_take_the_c_librarys_pow_exp_log_on_every_machine():
     """numpy's AVX-512 pow, exp and log differ from the C library's by an ulp on some
-    inputs (ltsmc._libm); the compiled engine calls the C library. The quintic reference,
+    inputs (ltsmc.util.libm); the compiled engine calls the C library. The quintic reference,
     the tuning's decoded gains and the reference engine's powers must be the C library's
     bits, or a quantising encoder turns the ulp into a count (the golden Panda and UR5
     cases parted by 1e-8 rad on an AVX-512 machine before)."""
     import math
-    from ltsmc import _libm
+    from ltsmc.util import libm
     from ltsmc.controllers import interface as li
     from ltsmc.tuning.spec import Param
     rng = np.random.default_rng(0)
     s = rng.uniform(0.0, 1.0, 4000)
     x = rng.uniform(-5.0, 5.0, 4000)
-    assert _libm.power(s, 3.0).tolist() == [math.pow(v, 3.0) for v in s]
+    assert libm.power(s, 3.0).tolist() == [math.pow(v, 3.0) for v in s]
     assert li.power(s, 0.7).tolist() == [math.pow(v, 0.7) for v in s]
-    assert _libm.exp(x).tolist() == [math.exp(v) for v in x]
-    assert _libm.log(s).tolist() == [math.log(v) for v in s]
-    assert _libm.exp(np.array([1e4]))[0] == math.inf          # overflow: inf, no raise
+    assert libm.exp(x).tolist() == [math.exp(v) for v in x]
+    assert libm.log(s).tolist() == [math.log(v) for v in s]
+    assert libm.exp(np.array([1e4]))[0] == math.inf          # overflow: inf, no raise
     ref = Quintic(initial=(0.0,), final=(0.3,), time=0.5, duration=1.0, joints=1)
     t = np.arange(2001) * 1e-3
     u = np.clip((t - 0.5) / 1.0, 0.0, 1.0)
@@ -276,7 +276,7 @@ def test_payload_changes_the_plant_not_the_controller():
 
 
 def test_measurement_noise_is_seen_by_the_controller_only():
-    from ltsmc.disturbances import MeasurementNoise
+    from ltsmc.plant.disturbances import MeasurementNoise
     kw = dict(duration=1.5, disturbance=NOISE, seed=5, batch=3)
     clean = simulate(SMC(), **kw)
     zero = simulate(SMC(), measurement=MeasurementNoise(), **kw)
@@ -303,16 +303,16 @@ def test_old_kernel_caches_are_pruned_and_used_ones_kept(tmp_path, monkeypatch):
     import os
     import time
 
-    from ltsmc import _kernelcache as engine
+    from ltsmc.util import kernelcache
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     old = time.time() - 40 * 86400
     for name in ("numba-0123456789abcdef", "arm-loop-fedcba9876543210",
                  "user-law-00000000000000ff", "numba-aaaaaaaaaaaaaaaa", "mine", "numba-notahash"):
         (tmp_path / name).mkdir()
         os.utime(tmp_path / name, (old, old))
-    with engine.kernel_cache("numba-aaaaaaaaaaaaaaaa"):      # in use now: touched
+    with kernelcache.kernel_cache("numba-aaaaaaaaaaaaaaaa"):      # in use now: touched
         pass
-    gone = engine.prune_kernel_caches()
+    gone = kernelcache.prune_kernel_caches()
     assert sorted(gone) == ["arm-loop-fedcba9876543210", "numba-0123456789abcdef",
                             "user-law-00000000000000ff"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "numba-aaaaaaaaaaaaaaaa",
@@ -320,7 +320,7 @@ def test_old_kernel_caches_are_pruned_and_used_ones_kept(tmp_path, monkeypatch):
     # a new code version's folder prunes the old ones beside it when it is created
     (tmp_path / "arms-1111111111111111").mkdir()
     os.utime(tmp_path / "arms-1111111111111111", (old, old))
-    with engine.kernel_cache("arms-2222222222222222"):
+    with kernelcache.kernel_cache("arms-2222222222222222"):
         pass
     assert not (tmp_path / "arms-1111111111111111").exists()
     assert (tmp_path / "arms-2222222222222222").is_dir()
@@ -336,8 +336,8 @@ def test_threads_building_kernels_side_by_side_each_cache_in_their_own_folder(
 
     import numba
 
-    from ltsmc import kernels
-    from ltsmc._kernelcache import kernel_cache
+    from ltsmc.engine import kernels
+    from ltsmc.util.kernelcache import kernel_cache
     from ltsmc.controllers import LTSMC as L, SMC as S
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     before = numba.config.CACHE_DIR
@@ -411,7 +411,7 @@ def test_the_block_width_changes_no_bit_and_a_bad_one_names_the_choices():
     """simulate(lanes=16) (the explore desk's narrow blocks) runs 20 runs as two blocks
     and gives the default width's trajectories and metrics to the bit."""
     import dataclasses
-    from ltsmc._validation import ParameterError
+    from ltsmc.util.validation import ParameterError
     kw = dict(duration=1.0, batch=20, seed=2, disturbance=BandLimitedWhiteNoise(rms=2.0))
     a = simulate(SMC(), **kw)
     b = simulate(SMC(), lanes=16, **kw)

@@ -1,10 +1,10 @@
-"""The split engine (ltsmc.units): a law-independent core, the model's ops and each law
+"""The split engine (ltsmc.controllers.buffer): a law-independent core, the model's ops and each law
 compiled as units of their own, with the bits of the fused kernel."""
 
 import numpy as np
 import pytest
 
-from ltsmc import kernels
+from ltsmc.engine import kernels
 from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
 
 
@@ -45,9 +45,9 @@ def test_one_core_serves_a_plant_with_and_without_friction():
 def test_a_batch_of_at_most_32_runs_runs_in_16_lane_blocks_with_the_same_bits():
     """Small batches run in narrow blocks (a block computes all its lanes); the runs are
     the same to the bit as in 64-lane blocks."""
-    from ltsmc import engine
-    assert engine.block_width(1) == engine.block_width(32) == 16
-    assert engine.block_width(33) == 64
+    from ltsmc.engine import stages
+    assert stages.block_width(1) == stages.block_width(32) == 16
+    assert stages.block_width(33) == 64
     sc = _short("paper-smc-noise", **{"simulation.batch": 3})
     narrow = sc.run(record_every=1)
     wide = sc.run(record_every=1, lanes=64)
@@ -80,8 +80,8 @@ def test_warmup_builds_both_block_widths_of_an_arm_and_refuses_an_unknown_arm():
     import subprocess
     import sys
 
-    from ltsmc import warmup
-    from ltsmc._validation import ParameterError
+    from ltsmc.cli import warmup
+    from ltsmc.util.validation import ParameterError
     seen = []
     done = warmup.warmup(["puma560"], jobs=1, progress=lambda *r: seen.append(r))
     assert sorted(w for _, w, _, _ in done) == [16, 64] and seen == done

@@ -17,7 +17,7 @@ from ltsmc.cli import main
 from ltsmc.studies import describe, paired, run_study
 from ltsmc.studies import execute as ex
 from ltsmc.studies.store import METRIC_COLUMNS, Store
-from ltsmc._validation import ParameterError
+from ltsmc.util.validation import ParameterError
 
 SMALL = """
 name = "small"
@@ -70,7 +70,7 @@ def test_one_and_two_workers_and_dask_give_identical_results(tmp_path):
 def test_the_default_chunk_is_the_engines_block():
     """A block of the engine costs the same however few of its lanes hold runs, so a study
     without a chunk runs its tasks a block each, the last one holding the rest."""
-    from ltsmc.engine import LANES
+    from ltsmc.engine.stages import LANES
     from ltsmc.studies.spec import parse_study
     study = parse_study({"name": "d", "base": "paper-smc-noise", "seeds": 130})
     assert study.chunk == LANES
@@ -326,7 +326,7 @@ def test_summary_shows_the_base_apart_from_the_grid(tmp_path):
 def test_resume_refuses_results_of_other_code(tmp_path):
     """The store records the code version (package version + source hash): resuming under
     other code would mix results, so it is refused; the same code resumes."""
-    from ltsmc._codeversion import code_version
+    from ltsmc.util.codeversion import code_version
     from ltsmc.studies.store import Store
     store = Store(tmp_path / "s.sqlite")
     store.bind("x", "d1", {}, resume=False, code="0.1.0+aaaa")
@@ -476,7 +476,7 @@ def test_an_exception_that_cannot_cross_processes_is_sent_as_its_type_and_messag
     message instead.  ltsmc's own errors cross as themselves, with their fields."""
     import pickle
 
-    from ltsmc._validation import ParameterError
+    from ltsmc.util.validation import ParameterError
     from ltsmc.studies.execute import _portable
 
     sent = _portable(Odd(1, 2))

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from ltsmc._validation import ParameterError
+from ltsmc.util.validation import ParameterError
 from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
 from ltsmc.tuning import load_tuning
 from ltsmc.tuning.run import run_tuning
@@ -320,7 +320,7 @@ def test_the_candidates_summaries_are_the_means_over_their_seeds():
     import warnings
     from types import SimpleNamespace
 
-    from ltsmc.metrics import METRIC_FIELDS
+    from ltsmc.results.metrics import METRIC_FIELDS
     from ltsmc.tuning.scoring import _score
     rng = np.random.default_rng(0)
     pop, seeds, n = 5, 3, 4
@@ -350,10 +350,10 @@ def test_a_batch_of_candidates_equals_each_candidate_alone(law, arm_name):
     from dataclasses import replace
 
     from ltsmc import arms, simulate_metrics
-    from ltsmc.disturbances import BandLimitedWhiteNoise
+    from ltsmc.plant.disturbances import BandLimitedWhiteNoise
     from ltsmc.experiments.scenario import CONTROLLERS
-    from ltsmc.metrics import METRIC_FIELDS
-    from ltsmc.references import Step
+    from ltsmc.results.metrics import METRIC_FIELDS
+    from ltsmc.plant.references import Step
     cls = CONTROLLERS[law]
     if arm_name == "puma560":
         a, ref = cls(), Step(final=(0.5, 0.5, 0.5), time=0.2)

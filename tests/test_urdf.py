@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ltsmc import arms
-from ltsmc._validation import ParameterError
+from ltsmc.util.validation import ParameterError
 from ltsmc.arms.description import rpy_matrix
 from ltsmc.arms.urdf import read_urdf
 
@@ -130,8 +130,8 @@ def test_urdf_arm_in_two_blocks_equals_the_reference(tmp_path):
     blocks, equal to the numpy loop to the bit."""
     from ltsmc import simulate
     from ltsmc.controllers import SMC
-    from ltsmc.disturbances import BandLimitedWhiteNoise
-    from ltsmc.references import Step
+    from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+    from ltsmc.plant.references import Step
     arm = arms.load(_write(tmp_path, PLANAR))
     kw = dict(duration=0.1, batch=70, seed=2, disturbance=BandLimitedWhiteNoise(rms=0.5),
               reference=Step(final=(0.5, 0.2), time=0.02, joints=2))
@@ -340,7 +340,7 @@ def test_a_prismatic_joint_moves_cart_pole_against_the_closed_form(tmp_path):
     equal the closed form, and the compiled kernel equals the numpy loop bit for bit."""
     from ltsmc import simulate
     from ltsmc.controllers import SMC
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     desc = read_urdf(_write(tmp_path, CART_POLE))
     assert [ln.prismatic for ln in desc.links] == [True, False]
     desc = type(desc)(desc.name, desc.links, desc.convention, gravity=(0.0, -9.81, 0.0))

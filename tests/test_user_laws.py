@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ltsmc import arms, simulate
-from ltsmc._validation import ParameterError
-from ltsmc.disturbances import BandLimitedWhiteNoise
-from ltsmc.engine import NotCompiledError
+from ltsmc import arms
+
+from ltsmc import simulate
+from ltsmc.util.validation import ParameterError
+from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+from ltsmc.engine.stages import NotCompiledError
 from ltsmc.experiments.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,7 +47,7 @@ def test_own_law_with_ki_zero_is_the_shipped_smc_on_the_puma():
 
 def test_own_law_runs_on_a_generic_arm():
     arm = arms.load("planar-2")
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     ref = Step(final=(1.0, 0.5), time=0.2, joints=2)
     a = simulate(IntegralSMC(model=arm, ki=1.0), reference=ref, duration=1.0)
     b = simulate(IntegralSMC(model=arm, ki=1.0), reference=ref, duration=1.0,
@@ -102,7 +104,8 @@ def test_one_law_file_in_a_new_folder_loads_its_compiled_kernel(tmp_path):
                     for d in ("a", "b", "edited"))
     assert a is b and edited is not a and edited.__module__ != a.__module__
     code = ("import sys\n"
-            "from ltsmc import kernels, simulate\n"
+            "from ltsmc.engine import kernels\n"
+            "from ltsmc import simulate\n"
             "from ltsmc.experiments.scenario import controller_class\n"
             "cls = controller_class(sys.argv[1] + ':IntegralSMC')\n"
             "tr = simulate(cls(), duration=0.05, metrics=False)\n"
@@ -136,8 +139,8 @@ def test_own_law_with_drawn_plants_keeps_each_run_its_plant_across_metric_chunks
     """simulate_metrics on the n-joint path runs chunks of 128 runs; with one drawn plant
     per run (AKB's tolerance band) run 129 must see its own plant in the second chunk."""
     from ltsmc import simulate_metrics
-    from ltsmc.simulate_arm import METRICS_CHUNK
-    from ltsmc.uncertainty import Tolerance
+    from ltsmc.engine.batch import METRICS_CHUNK
+    from ltsmc.plant.uncertainty import Tolerance
     kw = dict(duration=0.3, uncertainty=Tolerance(1.0), disturbance=NOISE, seed=4)
     runs = list(range(METRICS_CHUNK + 2))
     many = simulate_metrics(IntegralSMC(), runs=runs, **kw)
@@ -180,7 +183,7 @@ def test_a_user_law_reaching_tanh_gets_tanh_in_the_compiled_engine():
     sat: the compiled run equals numpy's (which always has tanh) to rounding (numpy's
     tanh and libm's differ by an ulp), and differs from sat."""
     arm = arms.load("planar-2")
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     kw = dict(reference=Step(final=(1.0, 0.5), time=0.1, joints=2), duration=0.6, batch=2,
               disturbance=NOISE, seed=3)
     g = dict(model=arm, lam=2.0, ki=0.0, phi=0.5)
@@ -217,7 +220,7 @@ class OldFormIntegralSMC(IntegralSMC):
 @pytest.mark.parametrize("engine", ["reference", pytest.param("fast", marks=pytest.mark.slow)])
 def test_a_law_in_the_older_positional_form_still_runs_and_equals_the_new_form(engine):
     arm = arms.load("planar-2")
-    from ltsmc.references import Step
+    from ltsmc.plant.references import Step
     kw = dict(reference=Step(final=(1.0, 0.5), time=0.1, joints=2), duration=0.5, batch=2,
               disturbance=NOISE, seed=5, engine_name=engine)
     old = simulate(OldFormIntegralSMC(model=arm, ki=2.0), **kw)

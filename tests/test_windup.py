@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from ltsmc import arms
-from ltsmc.actuators import Actuator
+from ltsmc.plant.actuators import Actuator
 from ltsmc.controllers import TDESMC, interface as li
-from ltsmc.engine import actuate
+from ltsmc.engine.stages import actuate
 from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
-from ltsmc.references import Step
-from ltsmc.sensors import Sensor
-from ltsmc.simulate import SimulationError, simulate
+from ltsmc.plant.references import Step
+from ltsmc.plant.sensors import Sensor
+from ltsmc.engine.run import SimulationError, simulate
 
 ONE_LINK = """name = "one-link"
 source = "a test arm: one link turning about a vertical axis (no gravity torque)"
@@ -195,7 +195,7 @@ def test_tde_with_the_applied_torque_does_not_wind_up_under_a_torque_limit(one_l
 def test_tde_with_the_differentiators_acceleration_needs_the_second_order():
     """``acceleration = "sensor"`` reads Levant's second-order estimate (``c.qdd``): any
     other sensor is refused, naming the key, in a scenario file and in ``simulate``."""
-    from ltsmc._validation import ParameterError
+    from ltsmc.util.validation import ParameterError
     from ltsmc.experiments.scenario import parse_scenario
     for sensor in ({}, {"velocity": "difference"},
                    {"velocity": "levant", "velocity_lipschitz": 100.0}):

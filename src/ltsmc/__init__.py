@@ -4,8 +4,9 @@ The top-level names are loaded on first use (PEP 562), so that ``import ltsmc`` 
 command line's ``--help`` do not pay for numba, scipy or matplotlib.
 """
 
+import importlib.abc
+import importlib.util
 import sys
-import types
 from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
@@ -17,9 +18,9 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 _LAZY = {
     "Puma560": ".models", "Puma560Constants": ".models",
-    "simulate": ".simulate", "simulate_metrics": ".simulate",
-    "SimulationError": ".simulate", "Trajectory": ".trajectory",
-    "ParameterError": "._validation",
+    "simulate": ".engine.run", "simulate_metrics": ".engine.run",
+    "SimulationError": ".engine.run", "Trajectory": ".results.trajectory",
+    "ParameterError": ".util.validation",
 }
 
 __all__ = [*_LAZY, "__version__"]
@@ -37,15 +38,31 @@ def __dir__() -> list[str]:
     return sorted(__all__)
 
 
-class _Package(types.ModuleType):
-    """``ltsmc.simulate`` is both a function and a submodule: importing the submodule
-    makes Python set the package attribute to the module, which would shadow the lazily
-    loaded function.  Keep the function (the submodule stays in ``sys.modules``)."""
+#: public modules of the flat layout before the layers (issue 36), and where they live now:
+#: ``import ltsmc.references`` in a user's script keeps working, and is the same module
+MOVED = {f"{__name__}.{old}": f"{__name__}.{new}" for old, new in {
+    "references": "plant.references", "disturbances": "plant.disturbances",
+    "uncertainty": "plant.uncertainty", "friction": "plant.friction",
+    "actuators": "plant.actuators", "sensors": "plant.sensors",
+    "trajectory": "results.trajectory", "metrics": "results.metrics",
+    "plotting": "results.plotting"}.items()}
 
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in _LAZY and isinstance(value, types.ModuleType):
-            return
-        super().__setattr__(name, value)
+
+class _Moved(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Finds a module of :data:`MOVED` by its old name: the module is the one at its
+    new place (imported once, under its new name)."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name in MOVED:
+            return importlib.util.spec_from_loader(name, self)
+        return None
+
+    def create_module(self, spec):
+        return import_module(MOVED[spec.name])
+
+    def exec_module(self, module):
+        pass
 
 
-sys.modules[__name__].__class__ = _Package
+if not any(isinstance(f, _Moved) for f in sys.meta_path):
+    sys.meta_path.append(_Moved())

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from .arm import Arm, ExplicitArm
 from .description import ArmDescription, Link, read_arm_file
 

@@ -8,7 +8,7 @@ the lane ``c``.  The algorithms (:func:`rnea`, :func:`crba`, :func:`cholesky_sol
 ``(slice(None),)`` in numpy (one pass over the whole batch) and ``range(nl)`` in a kernel.
 Every loop over lanes is the *innermost* loop of a joint's step and its body is
 straight-line scalar arithmetic, so LLVM vectorises it across runs (when the kernel's
-arrays are views of one block buffer of compile-time width, see ``ltsmc.engine``).
+arrays are views of one block buffer of compile-time width, see ``ltsmc.engine.stages``).
 Only scalar arithmetic on the elements is used, so numpy and numba evaluate the same
 expressions in the same order, lane by lane.
 

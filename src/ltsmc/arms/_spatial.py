@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from numba.extending import register_jitable
 
-from .._trig import sincos
+from ..util.trig import sincos
 
 JIT = dict(error_model="numpy")
 

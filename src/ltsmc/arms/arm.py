@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from . import _kinematics as K
 from . import _rbd as R
 from ._fixed import inverse_transform, matmul, matvec, rotate_inertia

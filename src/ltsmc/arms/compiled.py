@@ -13,7 +13,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._kernelcache import LLVM_OPTIONS_LOCK, compile_lock, kernel_cache, source_digest
+from ..util.kernelcache import LLVM_OPTIONS_LOCK, compile_lock, kernel_cache, source_digest
 from . import _rbd as R
 
 __all__ = ["inverse_dynamics", "forward_dynamics", "mass_matrix"]

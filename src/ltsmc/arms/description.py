@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import ParameterError, read_toml
+from ..util.validation import ParameterError, read_toml
 from . import _rbd as R
 from ._fixed import dot
 

@@ -38,7 +38,7 @@ def chain_table(arm: Arm) -> str:
 def chain_figure(arm: Arm, path: str | Path) -> Path:
     """Draw the joint frames at q = 0 (origins joined by the links, each joint's axis as an
     arrow) and save a PNG."""
-    from ..plotting import plt, save_figure
+    from ..results.plotting import plt, save_figure
     T = arm.link_poses(np.zeros(arm.n))                       # (n, 4, 4)
     origins = np.vstack([np.zeros(3), T[:, :3, 3]])
     fig = plt.figure(figsize=(6, 6))

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from ._fixed import matmul, matvec, rotate_inertia
 from .description import ArmDescription, Link, combine_inertia
 

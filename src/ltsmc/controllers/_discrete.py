@@ -25,7 +25,7 @@ from typing import ClassVar
 
 from numba.extending import register_jitable
 
-from .._validation import whole_samples
+from ..util.validation import whole_samples
 
 JIT = dict(error_model="numpy")
 

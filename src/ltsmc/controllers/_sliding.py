@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from numba.extending import register_jitable
 
-from .._validation import choice, nonneg, per_joint, positive
+from ..util.validation import choice, nonneg, per_joint, positive
 
 from . import interface as _li
 

@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import ParameterError, per_joint, positive, choice
+from ..util.validation import ParameterError, per_joint, positive, choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li

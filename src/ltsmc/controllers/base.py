@@ -18,7 +18,7 @@ from typing import Callable, ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from ..models import Puma560
 
 __all__ = ["Controller", "ControlOutput"]
@@ -132,7 +132,7 @@ class Controller:
         return {}
 
     def check_sensor(self, sensor) -> None:
-        """Refuse, naming the key, a sensor (:class:`ltsmc.sensors.Sensor`) that does not
+        """Refuse, naming the key, a sensor (:class:`ltsmc.plant.sensors.Sensor`) that does not
         give what this law reads from its context: nothing by default; a law that reads
         the measured acceleration ``c.qdd`` needs Levant's second-order differentiator."""
 
@@ -256,9 +256,9 @@ class Controller:
         """For a law's ``__post_init__``: resolve the n-joint defaults (as
         :meth:`_resolve_joint_defaults`), check every per-joint gain named in
         ``positive`` (> 0), ``nonneg`` (>= 0) or ``joints`` (``name -> check``, e.g.
-        ``ltsmc._validation.between(0, 1)``) as a number or a list of n, and every shared
+        ``ltsmc.util.validation.between(0, 1)``) as a number or a list of n, and every shared
         (width-1) gain in ``scalars`` (``name -> check``) as one number."""
-        from .._validation import nonneg as _nonneg, per_joint, positive as _positive
+        from ..util.validation import nonneg as _nonneg, per_joint, positive as _positive
         self._resolve_joint_defaults(law)
         checks = [(name, _positive) for name in positive] + \
             [(name, _nonneg) for name in nonneg] + list((joints or {}).items())

@@ -8,7 +8,7 @@ import sys
 import textwrap
 from dataclasses import fields
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from . import registry
 
 __all__ = ["law_rows", "law_list", "law_page", "SHIPPED_ARMS"]

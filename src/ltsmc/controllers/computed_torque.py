@@ -10,7 +10,7 @@ from typing import ClassVar
 
 from numba.extending import register_jitable
 
-from .._validation import per_joint, positive
+from ..util.validation import per_joint, positive
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li

@@ -30,7 +30,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from ..models import Puma560
 from . import _discrete as dz
 from . import _sliding as sl

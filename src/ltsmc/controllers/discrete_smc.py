@@ -28,7 +28,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import positive
+from ..util.validation import positive
 from ..models import Puma560
 from . import _discrete as dz
 from . import _sliding as sl

@@ -25,7 +25,7 @@ from typing import ClassVar
 
 from numba.extending import register_jitable
 
-from .._validation import choice
+from ..util.validation import choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li

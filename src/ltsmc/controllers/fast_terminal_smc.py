@@ -18,7 +18,7 @@ from typing import ClassVar
 
 from numba.extending import register_jitable
 
-from .._validation import between, positive
+from ..util.validation import between, positive
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li

@@ -35,7 +35,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import choice
+from ..util.validation import choice
 from ..models import Puma560
 from . import _discrete as dz
 from . import _sliding as sl

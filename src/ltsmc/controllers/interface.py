@@ -45,7 +45,8 @@ import numpy as np
 from numba import types
 from numba.extending import overload, register_jitable
 
-from .. import _libm, units
+from ..util import libm
+from . import buffer
 from ._windup import ANTI_WINDUP, kept, unwound      # the anti-windup rule, by name here
 from ..arms import _rbd as R
 from ..models import _puma560_formulas as F
@@ -127,8 +128,8 @@ def power(x, p):
     """``x ** p`` for ``x >= 0`` and a fractional ``p``, the same to the last bit in numpy
     and in the compiled engine: both are the C library's ``pow`` (numpy's own vectorised
     power differs from it by an ulp on some machines, which would part the two engines;
-    :mod:`ltsmc._libm`)."""
-    return _libm.power(x, p)
+    :mod:`ltsmc.util.libm`)."""
+    return libm.power(x, p)
 
 
 @overload(power, jit_options=JIT)
@@ -218,20 +219,20 @@ def mass_matrix(m, lanes):
 
 
 def _is_split(m) -> bool:
-    """Whether a compiled law's model is the split engine's (:class:`ltsmc.units.
+    """Whether a compiled law's model is the split engine's (:class:`ltsmc.controllers.buffer.
     SplitModel`): its model calls then call the ops unit (decided by type, at compile
     time)."""
-    return isinstance(m, types.BaseNamedTuple) and m.instance_class is units.SplitModel
+    return isinstance(m, types.BaseNamedTuple) and m.instance_class is buffer.SplitModel
 
 
 @overload(torque_of, jit_options=JIT, strict=False)
 def _torque_of_compiled(m, q, qd, tau, accel_units, lanes):
-    return units.split_torque_of if _is_split(m) else torque_of
+    return buffer.split_torque_of if _is_split(m) else torque_of
 
 
 @overload(mass_matrix, jit_options=JIT, strict=False)
 def _mass_matrix_compiled(m, lanes):
-    return units.split_mass_matrix if _is_split(m) else mass_matrix
+    return buffer.split_mass_matrix if _is_split(m) else mass_matrix
 
 
 @register_jitable(**JIT)
@@ -301,7 +302,7 @@ def named_rows(name: str, layout: tuple[tuple[str, int], ...]):
     names = [f for f, _ in layout]
     bad = [f for f in names if not f.isidentifier() or f.startswith("_")]
     if bad:
-        from .._validation import ParameterError
+        from ..util.validation import ParameterError
         raise ParameterError(name.lower(), "names must be Python identifiers not starting "
                              "with '_' (they are the law's field names)", bad)
     # the type and its maker are module attributes under a name made of the layout, so
@@ -382,7 +383,7 @@ def friction_flag(mdh: int, params: np.ndarray, n: int, fr: np.ndarray | None = 
                   ) -> float:
     """1.0 when a model's joint friction must be evaluated, 0.0 when it has none (left
     out, exactly): an arm's is in its parameters; the explicit PUMA plant's is ``fr``
-    (``ltsmc.friction``, on when ``fr[0]`` is set; the controller's explicit model has
+    (``ltsmc.plant.friction``, on when ``fr[0]`` is set; the controller's explicit model has
     none)."""
     if mdh == EXPLICIT:
         return 1.0 if fr is not None and fr[0] != 0.0 else 0.0

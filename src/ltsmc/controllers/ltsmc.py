@@ -29,7 +29,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import ParameterError, choice, finite, per_joint, positive
+from ..util.validation import ParameterError, choice, finite, per_joint, positive
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li

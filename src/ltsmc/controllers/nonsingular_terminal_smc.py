@@ -21,7 +21,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import between
+from ..util.validation import between
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li

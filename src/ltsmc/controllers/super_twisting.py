@@ -39,7 +39,7 @@ from typing import ClassVar
 import numpy as np
 from numba.extending import register_jitable
 
-from .._validation import per_joint, positive, choice
+from ..util.validation import per_joint, positive, choice
 from ..models import Puma560
 from . import _sliding as sl
 from . import interface as li

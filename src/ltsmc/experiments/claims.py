@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..metrics import StepMetrics
+from ..results.metrics import StepMetrics
 
 __all__ = ["Claim", "CLAIMS", "ClaimRow", "evaluate_claims"]
 

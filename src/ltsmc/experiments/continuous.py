@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from ..models import Puma560
-from ..run_inputs import run_streams
+from ..engine.inputs import run_streams
 from .scenario import Scenario
 
 __all__ = ["continuous_run"]

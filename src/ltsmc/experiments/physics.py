@@ -27,7 +27,7 @@ __all__ = ["coupled_layer_offsets", "sign_offset_bound", "bang_bang",
            "k_limited_rise",
            "JOINT_RANGE_DEG"]
 
-#: The 10-90 % rise-time levels (fractions of the step), as ltsmc.metrics.rise_time.
+#: The 10-90 % rise-time levels (fractions of the step), as ltsmc.results.metrics.rise_time.
 RISE_LEVELS = (0.1, 0.9)
 
 
@@ -169,7 +169,7 @@ def time_optimal_rise(model: Puma560, step: float, limit, joint: int, overshoot:
     step
         Step size (rad), > 0.
     limit
-        Torque limits per joint (N m), e.g. :data:`ltsmc.actuators.PUMA560_PEAK_TORQUE`.
+        Torque limits per joint (N m), e.g. :data:`ltsmc.plant.actuators.PUMA560_PEAK_TORQUE`.
     joint
         Joint index (0, 1 or 2).
     overshoot

@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..actuators import PUMA560_PEAK_TORQUE
-from ..metrics import StepMetrics
-from ..trajectory import Trajectory
+from ..plant.actuators import PUMA560_PEAK_TORQUE
+from ..results.metrics import StepMetrics
+from ..results.trajectory import Trajectory
 from .claims import CLAIMS, ClaimRow
 from .document import Document, fmt, fmt_joints as _j
 from .scenario import Scenario

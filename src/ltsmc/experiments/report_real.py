@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..metrics import StepMetrics
+from ..results.metrics import StepMetrics
 from ..tuning.scoring import PENALTY
 from .document import Document, fmt
 from .scenario import load_scenario
@@ -143,7 +143,7 @@ def real_section(doc: Document, runs: RealRuns, figures_dir: Path | None) -> Non
         "and `ltsmc tune paper-fair-real-quintic` tune the same six laws again with: the "
         "drives on a torque–speed line (the peak torques falling to zero at the PUMA's "
         "quoted 8 / 10 / 10 rad/s, not verified against a primary source, "
-        "`ltsmc.actuators`), 18-bit encoders, the velocity by backward difference of the "
+        "`ltsmc.plant.actuators`), 18-bit encoders, the velocity by backward difference of the "
         "measured positions and one sample of delay between measuring and applying "
         "(`[sensor]`); K_D, the linear reaching term (eq. 45), in the spaces of SMC-sat, "
         f"SMC-sign and LTSMC; {n_restarts} independent CMA-ES runs (restarts) per law with "
@@ -225,7 +225,7 @@ def _tuning_table(doc, runs: RealRuns, t: str, label: str, describe, paired) -> 
                 f"w = {ROBUST_WEIGHT:g}: SMC-sign − SMC-sat {p['mean_diff']:+.3g} "
                 f"[{p['ci_lo']:.3g}, {p['ci_hi']:.3g}] (paired); without K_D (the section "
                 "above) the sign laws were an order of magnitude behind.")
-    from ..actuators import PUMA560_SPEED_LIMIT
+    from ..plant.actuators import PUMA560_SPEED_LIMIT
     peak = np.nanmax([np.nanmax(m.peak_speed, axis=0) for w in weights
                       for m in runs.metrics[(t, w)].values()], axis=0)
     over = [j for j in range(peak.size) if peak[j] > PUMA560_SPEED_LIMIT[j]]
@@ -275,7 +275,7 @@ def _robust_table(doc, runs: RealRuns, describe, paired) -> None:
 
 
 def _front_figure(runs: RealRuns, path: Path) -> Path:
-    from .. import plotting
+    from ..results import plotting
     plt = plotting.plt
     fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
     for row, t in zip(axes, REAL_TUNINGS):

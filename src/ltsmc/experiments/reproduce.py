@@ -8,9 +8,9 @@ import time
 import numpy as np
 from pathlib import Path
 
-from .. import plotting
-from ..metrics import METRIC_UNITS, StepMetrics, compute_metrics
-from ..trajectory import Trajectory, atomic_write_text
+from ..results import plotting
+from ..results.metrics import METRIC_UNITS, StepMetrics, compute_metrics
+from ..results.trajectory import Trajectory, atomic_write_text
 from .claims import evaluate_claims
 from .outputs import csv_text, dumps_json
 from .paper_runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LONG_DURATION, LONG_RUN,

@@ -17,19 +17,19 @@ from typing import Any
 
 import tomli_w
 
-from .._validation import ParameterError, choice, positive, positive_int, read_toml
-from ..actuators import Actuator
-from ..sensors import Sensor
+from ..util.validation import ParameterError, choice, positive, positive_int, read_toml
+from ..plant.actuators import Actuator
+from ..plant.sensors import Sensor
 from ..controllers import Controller, registry
-from ..disturbances import Disturbance, MeasurementNoise
-from ..friction import JointFriction
-from ..metrics import StepMetrics
+from ..plant.disturbances import Disturbance, MeasurementNoise
+from ..plant.friction import JointFriction
+from ..results.metrics import StepMetrics
 from ..models import Puma560
-from ..references import Reference
-from ..run_inputs import n_samples_for
-from ..simulate import simulate, simulate_metrics
-from ..trajectory import Trajectory
-from ..uncertainty import Uncertainty
+from ..plant.references import Reference
+from ..engine.inputs import n_samples_for
+from ..engine.run import simulate, simulate_metrics
+from ..results.trajectory import Trajectory
+from ..plant.uncertainty import Uncertainty
 from .scenario_tables import (_actuator, _arm, _build, _check_keys, _constants,
                               _dataclass_table, _disturbance, _friction, _measurement,
                               _reference, _sensor, _table, _uncertainty)
@@ -192,7 +192,7 @@ def _import_file(path: Path, kind: str):
     # share a module, an edited file is a new module, and the same file copied to another
     # folder (a study's workers import it by its path, a test from its temporary folder)
     # is the same module name, so its kernel, whose cache entries numba keys by the law's
-    # module and name (ltsmc.kernels), loads from the disk cache instead of compiling
+    # module and name (ltsmc.engine.kernels), loads from the disk cache instead of compiling
     # again (a path-named module compiled a new kernel for every new folder: 60-80 s)
     name = f"{path.stem}_{hashlib.sha1(path.read_bytes()).hexdigest()[:8]}"
     if name in sys.modules:
@@ -353,7 +353,7 @@ def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenari
         resolved["actuator"] = act_resolved
     if sen_resolved:
         resolved["sensor"] = sen_resolved
-    from ..run_inputs import checked_sensor
+    from ..engine.inputs import checked_sensor
     ctrl.check_sensor(checked_sensor(sen, n_joints, meas))
     return Scenario(name, sim, plant, reference, ctrl, dist, unc, resolved, meas, base_dir,
                     act, fric, sen)

@@ -9,14 +9,14 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any, Callable
 
-from .._validation import ParameterError, choice, finite
-from ..actuators import PUMA560_PEAK_TORQUE, PUMA560_SPEED_LIMIT, Actuator
-from ..disturbances import (BandLimitedWhiteNoise, Disturbance, MeasurementNoise, NoDisturbance,
+from ..util.validation import ParameterError, choice, finite
+from ..plant.actuators import PUMA560_PEAK_TORQUE, PUMA560_SPEED_LIMIT, Actuator
+from ..plant.disturbances import (BandLimitedWhiteNoise, Disturbance, MeasurementNoise, NoDisturbance,
                             hold_ratio)
-from ..friction import JointFriction
+from ..plant.friction import JointFriction
 from ..models import Puma560Constants
-from ..references import Quintic, Reference, Sine, Step
-from ..uncertainty import NoUncertainty, Scale, Tolerance, Uncertainty, WithPayload
+from ..plant.references import Quintic, Reference, Sine, Step
+from ..plant.uncertainty import NoUncertainty, Scale, Tolerance, Uncertainty, WithPayload
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -254,8 +254,8 @@ def _sensor(t: dict, n_joints: int = 3):
     """``[sensor]``: ``encoder_counts`` (per joint revolution), ``velocity = "exact" |
     "difference" | "levant"`` (with ``velocity_lipschitz`` per joint and
     ``velocity_order``), ``velocity_cutoff`` (Hz, 0: none), ``delay`` (samples); absent:
-    exact and immediate (``ltsmc.sensors``)."""
-    from ..sensors import Sensor
+    exact and immediate (``ltsmc.plant.sensors``)."""
+    from ..plant.sensors import Sensor
     if not t:
         return None, {}
     keys = ("encoder_counts", "velocity", "velocity_cutoff", "delay", "velocity_lipschitz",

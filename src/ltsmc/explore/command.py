@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 
 __all__ = ["add_parser", "run"]
 

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from ..experiments.scenario import Scenario
 from ..studies.analysis import describe, paired
 

@@ -112,7 +112,7 @@ def screenshot(desk: Desk, path: str | Path, save_dir: str | Path = ".") -> Path
     from playwright.sync_api import sync_playwright
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None:
-        from .._validation import ParameterError
+        from ..util.validation import ParameterError
         raise ParameterError("screenshot", "needs Chromium (Debian: apt-get install "
                              "chromium)", show_value=False)
     path = Path(path)

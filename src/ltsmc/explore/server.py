@@ -26,7 +26,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from .desk import Desk
 
 __all__ = ["make_app", "serve", "Background", "LOOPBACK"]

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from .desk import Desk
 
 __all__ = ["Tuner"]

@@ -1,7 +1,7 @@
 """The PUMA 560 explicit model, joints 1-3: every formula, written once.
 
 These functions are the single source of the model's equations.  They use only
-arithmetic and the branch-free :func:`ltsmc._trig.sincos` on *components*, so the same
+arithmetic and the branch-free :func:`ltsmc.util.trig.sincos` on *components*, so the same
 code runs
 
 * in numpy, where each component is an array over a batch (``q2`` of shape ``(...)``,
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from numba.extending import register_jitable
 
-from .._trig import sincos
+from ..util.trig import sincos
 
 # Order of the model constants in a parameter vector ``p``.  Only the constants that enter
 # the 3-joint, wrist-locked model are kept (I14, I17, I19, I20, I23, Im4..Im6 only enter the

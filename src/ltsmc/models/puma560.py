@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import ParameterError
+from ..util.validation import ParameterError
 from . import _puma560_formulas as F
 
 __all__ = ["Puma560", "Puma560Constants", "POSES"]

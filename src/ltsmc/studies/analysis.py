@@ -20,8 +20,8 @@ from scipy import stats
 
 from ..experiments.document import Document
 from ..experiments.document import fmt
-from ..metrics import METRIC_FIELDS
-from ..plotting import plt, save_figure  # headless backend chosen there
+from ..results.metrics import METRIC_FIELDS
+from ..results.plotting import plt, save_figure  # headless backend chosen there
 from .spec import Study
 
 __all__ = ["describe", "paired", "StudyData", "summarize"]

@@ -19,8 +19,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..metrics import METRIC_FIELDS
-from ..run_inputs import failure_message
+from ..results.metrics import METRIC_FIELDS
+from ..engine.inputs import failure_message
 from .spec import Study, parse_study
 from .store import Store
 
@@ -113,7 +113,7 @@ def pool_task(table: dict, cell: int, runs: list[int], threads: int | None = 1
 def _retry(err: BaseException) -> bool:
     """Whether a failed task is worth another attempt: not when the study's own input is
     wrong (a ParameterError is raised again on every attempt)."""
-    from .._validation import ParameterError
+    from ..util.validation import ParameterError
     return not isinstance(err, ParameterError)
 
 
@@ -237,7 +237,7 @@ def _run_dask(study, pending, scheduler, finish, give_up, report, store, log) ->
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
-        from .._validation import ParameterError
+        from ..util.validation import ParameterError
         raise ParameterError("scheduler", "needs dask.distributed: pip install 'ltsmc[dask]'",
                              scheduler) from None
     with Client(scheduler) as client:

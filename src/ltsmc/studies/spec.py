@@ -30,7 +30,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .._validation import ParameterError, positive_int, read_toml
+from ..util.validation import ParameterError, positive_int, read_toml
 from ..experiments.scenario import (Scenario, load_scenario, parse_scenario,
                                     resolve_scenario_arg, resolved_law_type)
 from .store import STORED_JOINTS
@@ -147,7 +147,7 @@ def parse_study(data: dict[str, Any], base_dir: Path | None = None) -> Study:
     seed = positive_int("seed", data.get("seed", base_sc.simulation.seed), minimum=0)
     # a task runs its chunk in the engine's blocks of LANES (64) runs, and a block costs the
     # same however few of its lanes hold runs: a chunk of 25 paid for 64 (docs/engine.md)
-    from ..engine import LANES
+    from ..engine.stages import LANES
     chunk = positive_int("chunk", data.get("chunk", LANES))
     sets = data.get("set", {})
     if not isinstance(sets, dict):

@@ -13,8 +13,8 @@ import sqlite3
 from pathlib import Path
 from typing import Any, Iterable
 
-from .._validation import ParameterError
-from ..metrics import METRIC_FIELDS
+from ..util.validation import ParameterError
+from ..results.metrics import METRIC_FIELDS
 
 __all__ = ["Store", "METRIC_COLUMNS", "STORED_JOINTS"]
 
@@ -54,9 +54,9 @@ class Store:
     def bind(self, name: str, digest: str, definition: dict, resume: bool,
              code: str | None = None) -> None:
         """Tie the database to one study and one version of the code
-        (:func:`ltsmc._codeversion.code_version`); refuse to mix studies, to mix results
+        (:func:`ltsmc.util.codeversion.code_version`); refuse to mix studies, to mix results
         of different code, or to overwrite silently."""
-        from .._codeversion import code_version, refuse_other_code
+        from ..util.codeversion import code_version, refuse_other_code
         code = code_version() if code is None else code
         row = self.conn.execute("SELECT value FROM meta WHERE key='digest'").fetchone()
         stored_code = self.conn.execute("SELECT value FROM meta WHERE key='code'").fetchone()

@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from .._codeversion import code_version, refuse_other_code
-from .._validation import ParameterError
-from ..metrics import StepMetrics
+from ..util.codeversion import code_version, refuse_other_code
+from ..util.validation import ParameterError
+from ..results.metrics import StepMetrics
 from . import scoring as S
 from .scoring import PENALTY, convergence
 from .spec import Tuning, load_tuning

@@ -10,9 +10,9 @@ import warnings
 
 import numpy as np
 
-from ..engine import LANES
-from ..metrics import METRIC_FIELDS, StepMetrics
-from ..simulate import simulate_metrics
+from ..engine.stages import LANES
+from ..results.metrics import METRIC_FIELDS, StepMetrics
+from ..engine.run import simulate_metrics
 from .spec import Tuning
 
 __all__ = ["PENALTY", "convergence", "CONVERGED_WINDOW", "CONVERGED_REL"]

@@ -18,8 +18,8 @@ import sqlite3
 import sys
 from pathlib import Path
 
-from .._codeversion import code_version
-from ..trajectory import atomic_write_text
+from ..util.codeversion import code_version
+from ..results.trajectory import atomic_write_text
 from .scoring import PENALTY, convergence
 
 __all__ = ["stored_restarts", "ship"]

@@ -40,11 +40,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import _libm
-from .._validation import ParameterError, positive_int, read_toml
+from ..util import libm
+from ..util.validation import ParameterError, positive_int, read_toml
 from ..experiments.scenario import (CONTROLLERS, Scenario, controller_class, load_scenario,
                                     resolve_scenario_arg, shipped_scenarios)
-from ..metrics import METRIC_FIELDS
+from ..results.metrics import METRIC_FIELDS
 
 __all__ = ["Tuning", "Param", "load_tuning", "parse_tuning"]
 
@@ -66,14 +66,14 @@ class Param:
 
     def to_unit(self, v: np.ndarray) -> np.ndarray:
         lo, hi = (math.log(self.low), math.log(self.high)) if self.log else (self.low, self.high)
-        x = _libm.log(v) if self.log else v
+        x = libm.log(v) if self.log else v
         return (x - lo) / (hi - lo)
 
     def from_unit(self, u: np.ndarray) -> np.ndarray:
         u = np.clip(u, 0.0, 1.0)
         if self.log:
-            # the C library's exp: the same gains on every machine (ltsmc._libm)
-            return _libm.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
+            # the C library's exp: the same gains on every machine (ltsmc.util.libm)
+            return libm.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
         return self.low + u * (self.high - self.low)
 
 

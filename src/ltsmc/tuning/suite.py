@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import ParameterError, read_toml
-from ..trajectory import atomic_write_text
+from ..util.validation import ParameterError, read_toml
+from ..results.trajectory import atomic_write_text
 from .spec import tuning_path
 
 __all__ = ["is_suite", "load_suite", "run_suite", "leaderboard"]

@@ -1,0 +1,249 @@
+"""The inputs of one batch of runs, made before the loop: every run's random streams, the
+reference, disturbance and measurement noise sampled on the control grid, the PUMA plant's
+per-run constants, the drives and friction as loop arrays, and a probe of the law (one
+sample in numpy, so that a law that misuses its arrays fails here, clearly).
+
+Randomness: run ``i`` of root seed ``s`` owns ``SeedSequence(s, spawn_key=(i,))``, whose
+children 0, 1 and 2 drive the disturbance, the plant uncertainty and the measurement noise
+(a child depends only on its index, so adding a stream never changes the others).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..util.validation import ParameterError, positive, positive_int
+from ..plant.actuators import Actuator
+from ..plant.disturbances import NoDisturbance, hold_ratio
+from ..models import Puma560
+from ..plant.uncertainty import NoUncertainty
+
+__all__ = ["RunStreams", "run_streams", "n_samples_for", "puma_plant_params",
+           "SampledInputs", "sampled_inputs", "checked_actuator", "checked_sensor", "probe_law",
+           "Q_MAX", "QD_MAX", "failure_message"]
+
+
+class RunStreams(NamedTuple):
+    disturbance: np.random.Generator
+    uncertainty: np.random.Generator
+    measurement: np.random.Generator
+
+
+def run_streams(seed: int, run: int) -> RunStreams:
+    """The generators of run ``run`` under root ``seed``."""
+    ss = np.random.SeedSequence(seed, spawn_key=(run,))
+    return RunStreams(*(np.random.default_rng(c) for c in ss.spawn(3)))
+
+
+def n_samples_for(duration: float, control_dt: float) -> int:
+    """Number of samples ``k = 0..N`` with ``N = duration / control_dt`` (must be integral)."""
+    r = duration / control_dt
+    n = round(r)
+    if n < 1 or abs(r - n) > 1e-9 * max(1.0, r):
+        raise ParameterError("simulation.duration", "must be a positive multiple of "
+                             f"simulation.control_dt = {control_dt:g} s", duration)
+    return n + 1
+
+
+def puma_plant_params(controller, plant, uncertainty, streams, n_runs: int) -> np.ndarray:
+    """The PUMA plant's constants per run, ``(1 or B, 26)``: ``plant`` (constants, a
+    Puma560 holding one plant per run, or None for the controller's nominal model), each
+    run's draw of ``uncertainty`` applied."""
+    if isinstance(plant, Puma560) and plant.params.ndim == 2:
+        if not isinstance(uncertainty, NoUncertainty):
+            raise ParameterError("uncertainty", "cannot be combined with a batch of plants",
+                                 type(uncertainty).__name__, show_value=False)
+        if plant.params.shape[0] not in (1, n_runs):
+            raise ParameterError("plant", f"must hold 1 or {n_runs} plants",
+                                 plant.params.shape[0])
+        P = np.ascontiguousarray(plant.params)
+    else:
+        if isinstance(plant, Puma560):
+            base = plant.constants()
+        elif plant is None:
+            base = controller.model.constants()
+        else:
+            base = plant
+        if isinstance(uncertainty, NoUncertainty):
+            P = base.as_array()[None, :]
+        else:
+            P = np.stack([uncertainty.apply(base, s.uncertainty).as_array() for s in streams])
+
+    return P
+
+
+class SampledInputs(NamedTuple):
+    """The validated simulation settings and the per-run inputs on the time grid, common to
+    the PUMA path and the n-joint path."""
+
+    control_dt: float
+    duration: float
+    substeps: int
+    record_every: int
+    runs: np.ndarray        # (B,) run indices
+    t_all: np.ndarray       # (n_samples,)
+    R: np.ndarray           # reference (n_samples, n) and its derivatives
+    RD: np.ndarray
+    RDD: np.ndarray
+    ratio: int              # control samples per held disturbance value
+    streams: list           # RunStreams of each run
+    noise: np.ndarray       # held disturbance (B, n_held, n)
+    meas: np.ndarray        # measurement noise (B, 1 or n_samples, 2n)
+
+
+def sampled_inputs(reference, disturbance, measurement, n: int, duration, control_dt,
+                   substeps, record_every, record_min: int, seed, runs, batch,
+                   engine_name) -> SampledInputs:
+    """Validate the settings (each error names its key) and draw every run's inputs from
+    its own streams: reference on the grid ``k * control_dt``, held disturbance,
+    measurement noise."""
+    disturbance = disturbance if disturbance is not None else NoDisturbance()
+    control_dt = positive("simulation.control_dt", control_dt)
+    duration = positive("simulation.duration", duration)
+    substeps = positive_int("simulation.substeps", substeps)
+    record_every = positive_int("simulation.record", record_every, minimum=record_min)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError("simulation.seed", "must be an integer >= 0", seed)
+    if runs is None:
+        runs = range(positive_int("simulation.batch", batch))
+    runs_arr = np.asarray(list(runs), dtype=np.int64)
+    if runs_arr.ndim != 1 or runs_arr.size == 0 or (runs_arr < 0).any():
+        raise ParameterError("runs", "must be a non-empty list of integers >= 0", list(runs))
+    if engine_name not in ("fast", "fused", "reference"):
+        raise ParameterError("engine", 'must be "fast", "fused" or "reference"', engine_name)
+    n_t = n_samples_for(duration, control_dt)
+    t_all = np.arange(n_t) * control_dt
+    R, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(t_all))
+    hold = disturbance.sample_time(control_dt)
+    ratio = hold_ratio(hold, control_dt)
+    n_held = (n_t - 1) // ratio + 1
+    streams = [run_streams(int(seed), int(r)) for r in runs_arr]
+    noise = np.ascontiguousarray(np.stack([disturbance.values(s.disturbance, n_held, hold, n)
+                                           for s in streams]))
+    if measurement is None:
+        meas = np.zeros((runs_arr.size, 1, 2 * n))
+    else:
+        if getattr(measurement, "joints", n) != n:
+            raise ParameterError("measurement", f"must be for the plant's n = {n} joints",
+                                 measurement.joints)
+        meas = np.ascontiguousarray(np.stack([measurement.values(s.measurement, n_t)
+                                              for s in streams]))
+    return SampledInputs(control_dt, duration, substeps, record_every, runs_arr, t_all, R, RD,
+                         RDD, ratio, streams, noise, meas)
+
+
+def checked_actuator(actuator, n: int) -> Actuator:
+    """The drives of an ``n``-joint plant (ideal when None), or one line naming the key."""
+    return _checked("actuator", actuator, Actuator, n)
+
+
+def _checked(key: str, obj, cls, n: int):
+    """``obj`` (``cls(joints=n)`` when None) if it is a ``cls`` of ``n`` joints, or one
+    line naming ``key``."""
+    obj = obj if obj is not None else cls(joints=n)
+    if not isinstance(obj, cls):
+        raise ParameterError(key, f"must be an {cls.__module__}.{cls.__name__}",
+                             type(obj).__name__, show_value=False)
+    if obj.joints != n:
+        raise ParameterError(key, f"must be for the plant's n = {n} joints", obj.joints)
+    return obj
+
+
+def checked_sensor(sensor, n: int, measurement=None):
+    """The sensor of an ``n``-joint plant (exact when None), or one line naming the key;
+    a velocity by differencing takes no velocity noise (it is computed from the noisy
+    positions)."""
+    from ..plant.sensors import Sensor
+    sen = _checked("sensor", sensor, Sensor, n)
+    qd_std = getattr(measurement, "qd_std", ())
+    if sen.velocity in ("difference", "levant") and any(x > 0 for x in qd_std):
+        raise ParameterError("measurement.qd_std", f'must be 0 with sensor.velocity = '
+                             f'"{sen.velocity}" (the velocity is computed from the measured '
+                             'positions, whose noise is measurement.q_std)', list(qd_std))
+    return sen
+
+
+def _friction_vector(friction) -> np.ndarray:
+    from ..plant.friction import NO_FRICTION, JointFriction
+    if friction is None:
+        return NO_FRICTION.copy()
+    if not isinstance(friction, JointFriction):
+        raise ParameterError("friction", "must be an ltsmc.plant.friction.JointFriction",
+                             type(friction).__name__, show_value=False)
+    return friction.vector()
+
+
+def _actuator_info(mode: int, dt: float, lim: np.ndarray, step: np.ndarray,
+                   alpha: np.ndarray, vmax: np.ndarray | None = None) -> dict[str, Any]:
+    """``{"actuator": {...}}`` for a trajectory's info when the drives are not ideal, from
+    the loop's actuator arrays (``Actuator.arrays``)."""
+    if not mode:
+        return {}
+    lag = [(-dt / math.log(1.0 - x)) if 0.0 < x < 1.0 else 0.0 for x in alpha]
+    out = {"torque_limit": lim.tolist(), "rate_limit": (step / dt).tolist(), "lag": lag}
+    if vmax is not None and np.isfinite(vmax).any():
+        out["speed_limit"] = vmax.tolist()
+    return {"actuator": out}
+
+
+def probe_law(controller, attr: str, o, G, nominal, n: int, dt: float, R, RD, RDD, st0,
+              n_dg: int, detect_tanh: bool = False) -> bool:
+    """One control sample of the law ``type(controller).<attr>`` in numpy on one run with
+    the declared widths: the compiled engines do not check bounds, so a law that writes
+    more diagnostics, state or torque entries than it declares must fail here, clearly,
+    not corrupt memory there.  ``nominal`` is the law's model argument for one lane.
+
+    With ``detect_tanh`` (a law that declares nothing about tanh: a user's), returns
+    whether the law, with these options, reaches ``tanh`` through its
+    ``allow_tanh`` switch: a second sample off the reference (every sliding variable
+    nonzero, where tanh and sat differ) is run with tanh allowed and not; equal outputs
+    mean the compiled engine may leave tanh out (a libm call that keeps the law's lane
+    loops scalar) exactly.  Without, returns False."""
+    from ..controllers import interface as li
+    cls = type(controller)
+    layouts = li.law_layouts(controller)
+    law = li.positional(getattr(cls, attr), layouts)
+    n_st = st0.shape[1]
+    q = np.zeros((n, 1))
+    try:
+        with np.errstate(all="ignore"):
+            law(o, G[:1].T.copy(), nominal, dt, q, q.copy(), R[0], RD[0], RDD[0],
+                st0[:1].T.copy(), np.zeros((n_st, 1)), np.zeros((n, 1)), np.zeros((n_dg, 1)),
+                slice(None), True)
+    except IndexError as err:
+        gains = ", ".join(f"{k} {w}" for k, w in layouts[0])
+        diags = ", ".join(f"{k} {w}" for k, w in layouts[1])
+        raise ParameterError(
+            "controller", f"{cls.__qualname__}.{attr} reads or writes outside its declared "
+            f"arrays ({err}); it declares gains [{gains}], diagnostics [{diags}], state "
+            f"size {n_st}, {n} joints", show_value=False) from None
+    except AttributeError as err:
+        raise ParameterError(
+            "controller", f"{cls.__qualname__}.{attr} uses a name it does not declare "
+            f"({err}); gains: {[k for k, _ in layouts[0]]}, diagnostics: "
+            f"{[k for k, _ in layouts[1]]}", show_value=False) from None
+    if not detect_tanh:
+        return False
+    off = (0.1 + 0.05 * np.arange(n))[:, None]
+    outs = []
+    for allow in (True, False):
+        st, tau, dg = np.zeros((n_st, 1)), np.zeros((n, 1)), np.zeros((n_dg, 1))
+        with np.errstate(all="ignore"):
+            law(o, G[:1].T.copy(), nominal, dt, R[0][:, None] + off, -off, R[0], RD[0],
+                RDD[0], st0[:1].T.copy(), st, tau, dg, slice(None), allow)
+        outs.append((st, tau, dg))
+    return any(not np.array_equal(a, b, equal_nan=True) for a, b in zip(*outs))
+
+
+Q_MAX = 1e3      # default divergence bounds: |q| (rad) and |qd| (rad/s)
+QD_MAX = 1e4
+
+
+def failure_message(run: int, sample: int, joint: int, control_dt: float,
+                    q_max: float = Q_MAX, qd_max: float = QD_MAX) -> str:
+    """``run 3 diverged at t = 1.2 s: joint 2 left ...`` for a ``fail`` row of the loop."""
+    return (f"run {run} diverged at t = {sample * control_dt:.6g} s: joint {joint + 1} "
+            f"left |q| <= {q_max:g} rad, |qd| <= {qd_max:g} rad/s or became non-finite")
