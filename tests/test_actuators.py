@@ -114,7 +114,7 @@ def test_bad_actuator_values_name_the_key(kw, msg):
 
 
 def test_actuator_section_in_a_scenario(tmp_path):
-    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+    from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
     sc = load_scenario(shipped_scenario_path("paper-smc")).replace(
         {"actuator.torque_limit": "puma560", "simulation.duration": 1.5})
     assert sc.resolved["actuator"] == {"torque_limit": "puma560"}
@@ -177,7 +177,7 @@ def test_arm_effort_is_the_torque_limit_arm():
     """``torque_limit = "arm"`` takes the plant's own peak torques: the arm file's effort
     per link (the Panda's published 87/12 N m), the PUMA's for the explicit model, and a
     clear error for an arm file without effort."""
-    from ltsmc.experiments.scenario import load_scenario, resolve_scenario_arg
+    from ltsmc.scenarios.scenario import load_scenario, resolve_scenario_arg
     panda = load_scenario(resolve_scenario_arg("panda-smc"))
     sc = panda.replace({"actuator.torque_limit": "arm"})
     assert sc.actuator.torque_limit == (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)

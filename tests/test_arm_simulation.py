@@ -154,7 +154,7 @@ def test_measurement_noise_on_a_generic_arm(planar):
 
 
 def test_scenario_with_an_arm_runs_and_resolves(tmp_path):
-    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+    from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
     sc = load_scenario(shipped_scenario_path("planar-2-smc"))
     assert sc.resolved["robot"] == {"arm": "planar-2"}
     m = sc.replace({"simulation.duration": 2.0}).run_metrics()
@@ -239,7 +239,7 @@ def test_the_one_sample_layer_warning_is_the_controllers_not_a_batch_of_gains():
     controller's gains; a batch with per-run gains (a tuning's candidates) runs other
     gains, and warns of none."""
     import warnings
-    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+    from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
     from ltsmc.engine.run import simulate_metrics
     sc = load_scenario(shipped_scenario_path("panda-real-quintic")).replace(
         {"simulation.duration": 0.01})

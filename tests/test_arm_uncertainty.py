@@ -43,7 +43,7 @@ def test_each_run_draws_its_own_links_within_the_bounds_from_its_stream():
 
 
 def test_a_scenario_draws_an_arm_within_bounds_and_bad_bounds_name_the_key(tmp_path):
-    from ltsmc.experiments.scenario import parse_scenario
+    from ltsmc.scenarios.scenario import parse_scenario
     table = {"robot": {"arm": "planar-2"},
              "reference": {"final": [0.5, 0.5], "time": 0.0},
              "uncertainty": {"type": "tolerance", "mass": 0.1, "com": 0.02}}
@@ -65,7 +65,7 @@ def test_the_controllers_model_may_be_another_description_of_the_arm(tmp_path):
     """[controller.model] arm = another arm file: the law runs on its own (wrong) model of
     the plant; the file is stored resolved; a model of another joint count is refused."""
     from importlib import resources
-    from ltsmc.experiments.scenario import parse_scenario
+    from ltsmc.scenarios.scenario import parse_scenario
     text = (resources.files("ltsmc.arms") / "shipped" / "planar-2.toml").read_text()
     heavier = text.replace("mass = 1.0", "mass = 1.3", 1)
     assert heavier != text

@@ -52,7 +52,7 @@ def test_limit_loops_compute_the_engine_trajectory():
     qv = args[-1].copy()
     bench._run_limit(bench._limit_scalar, args, 5, 2)
     qs = args[-1].copy()
-    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+    from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
     sc = load_scenario(shipped_scenario_path("paper-smc-noise"))
     tr = simulate(sc.controller, disturbance=sc.disturbance, duration=0.3, batch=5, metrics=False)
     np.testing.assert_array_equal(qv, tr.q[:, -1].T)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ltsmc.cli import main
-from ltsmc.experiments import load_scenario, parse_scenario, shipped_scenarios
+from ltsmc.scenarios import load_scenario, parse_scenario, shipped_scenarios
 from ltsmc.results.trajectory import Trajectory
 
 BAD = [
@@ -104,7 +104,7 @@ def test_shipped_scenarios_are_valid_and_listed(capsys):
 
 
 def test_scenario_replace_revalidates():
-    s = load_scenario(Path(__file__).parent / ".." / "src/ltsmc/experiments/scenarios/paper-ltsmc.toml")
+    s = load_scenario(Path(__file__).parent / ".." / "src/ltsmc/scenarios/shipped/paper-ltsmc.toml")
     t = s.replace({"controller.K_alpha": 10.0, "simulation.duration": 2.0})
     assert t.controller.K_alpha == 10.0 and t.simulation.duration == 2.0
     u = s.replace({"controller.type": "smc"})
@@ -197,6 +197,7 @@ def test_the_public_modules_of_the_flat_layout_are_the_layered_ones():
     import ltsmc
     for old, new in ltsmc.MOVED.items():
         assert importlib.import_module(old) is importlib.import_module(new), old
+        assert importlib.import_module(new).__spec__.name == new     # its own spec kept
     from ltsmc.references import Step
     from ltsmc.plant.references import Step as Step2
     assert Step is Step2

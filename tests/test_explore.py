@@ -14,7 +14,7 @@ pytest.importorskip("starlette", reason="ltsmc[explore] is not installed")
 pytest.importorskip("uvicorn", reason="ltsmc[explore] is not installed")
 
 from ltsmc.cli import main                                    # noqa: E402
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path  # noqa: E402
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path  # noqa: E402
 from ltsmc.explore.desk import METRICS, Desk                  # noqa: E402
 from ltsmc.explore.server import Background                   # noqa: E402
 from ltsmc.explore.tune import Tuner                          # noqa: E402

@@ -13,7 +13,7 @@ pytest.importorskip("starlette", reason="ltsmc[explore] is not installed")
 sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
 
 from ltsmc.cli import main                                    # noqa: E402
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path  # noqa: E402
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path  # noqa: E402
 from ltsmc.explore.desk import METRICS, Desk                  # noqa: E402
 from ltsmc.explore.measure import CHROMIUM_ARGS               # noqa: E402
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
 
 GOLDEN = json.loads((Path(__file__).parent / "golden" / "trajectories.json").read_text())
 CASES = GOLDEN["cases"]
@@ -52,7 +52,7 @@ def test_fast_engine_matches_pinned_trajectory_and_its_in_loop_metrics(name, mon
 
 
 def test_golden_file_covers_every_shipped_scenario_and_law():
-    from ltsmc.experiments.scenario import CONTROLLERS, shipped_scenarios
+    from ltsmc.scenarios.scenario import CONTROLLERS, shipped_scenarios
     assert set(shipped_scenarios()) <= set(CASES)
     laws = {_scenario(c).resolved["controller"]["type"] for c in CASES.values()}
     assert laws == set(CONTROLLERS)

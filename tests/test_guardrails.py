@@ -95,7 +95,7 @@ def test_the_command_line_shows_a_warning_as_one_line_naming_the_scenario(tmp_pa
     import subprocess
     import sys
 
-    from ltsmc.experiments.scenario import shipped_scenario_path
+    from ltsmc.scenarios.scenario import shipped_scenario_path
     text = shipped_scenario_path("planar-2-smc").read_text()
     text = text.replace('name = "planar-2-smc"', 'name = "thin-layer"').replace(
         "duration = 5.0", "duration = 0.01").replace("phi = 0.1", "phi = 0.01\nK = 100.0")

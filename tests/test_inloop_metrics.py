@@ -13,7 +13,7 @@ import pytest
 from ltsmc import simulate
 from ltsmc.controllers import SMC, LTSMC, AdaptiveSMC, ComputedTorque, SuperTwisting
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
 from ltsmc.results.metrics import METRIC_FIELDS, metrics_from_samples
 from ltsmc.models import Puma560, Puma560Constants
 from ltsmc.plant.references import Quintic, Sine, Step

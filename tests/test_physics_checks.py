@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from ltsmc.plant.actuators import PUMA560_PEAK_TORQUE
-from ltsmc.experiments.physics import (JOINT_RANGE_DEG, bang_bang, constant_acceleration_rise,
+from ltsmc.paper.physics import (JOINT_RANGE_DEG, bang_bang, constant_acceleration_rise,
                                        coupled_layer_offsets,
                                        fastest_constant_acceleration_rise, k_limited_rise,
                                        sign_offset_bound, switching_acceleration_bound,
                                        time_optimal_rise)
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
 from ltsmc.results.metrics import rise_time
 from ltsmc.models import Puma560, Puma560Constants
 
@@ -209,7 +209,7 @@ def test_the_papers_step_leaves_every_joints_range():
 
 
 def test_continuous_time_boundary_layer_run_matches_the_sampled_data_run():
-    from ltsmc.experiments.continuous import continuous_run
+    from ltsmc.paper.continuous import continuous_run
     sc = load_scenario(shipped_scenario_path("paper-smc-noise")).replace(
         {"simulation.duration": 2.0})
     r = continuous_run(sc)
@@ -220,7 +220,7 @@ def test_continuous_time_boundary_layer_run_matches_the_sampled_data_run():
 
 
 def test_continuous_time_sign_law_stalls_and_says_where():
-    from ltsmc.experiments.continuous import continuous_run
+    from ltsmc.paper.continuous import continuous_run
     sc = load_scenario(shipped_scenario_path("paper-ltsmc-noise"))
     r = continuous_run(sc, max_evals=300)
     assert r["stalled_at"] is not None and 0 <= r["stalled_at"] < 1.0 and r["evals"] == 301

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ltsmc.cli import main
-from ltsmc.experiments.reproduce import CSV_FIELDS
+from ltsmc.paper.reproduce import CSV_FIELDS
 
 
 class _Images(HTMLParser):
@@ -86,8 +86,8 @@ def test_report_prints_the_rise_bounds_computed_from_the_model(quick):
     5 % past it; the per-joint torque ratios of the constant-acceleration move; the
     K-limited bound and its acceleration; the paper's rise changes under disturbance."""
     from ltsmc.plant.actuators import PUMA560_PEAK_TORQUE as L
-    from ltsmc.experiments.claims import CLAIMS
-    from ltsmc.experiments.physics import bang_bang, k_limited_rise, time_optimal_rise
+    from ltsmc.paper.claims import CLAIMS
+    from ltsmc.paper.physics import bang_bang, k_limited_rise, time_optimal_rise
     from ltsmc.models import Puma560
     md = (quick / "report.md").read_text()
     model = Puma560()
@@ -144,7 +144,7 @@ def test_the_tables_hold_the_runs_own_numbers(quick):
     samples, the readable definitions), and every scored row of claims.csv is that
     scenario's value with the verdict of the documented rule: the report's numbers are
     the runs' own, not copied or rounded on the way."""
-    from ltsmc.experiments.claims import CLAIMS, _verdict
+    from ltsmc.paper.claims import CLAIMS, _verdict
     from ltsmc.results.metrics import METRIC_UNITS, metrics_from_samples
     from ltsmc.results.trajectory import Trajectory
     with open(quick / "metrics.csv") as fh:
@@ -185,8 +185,8 @@ def test_the_realistic_tuning_section_holds_its_own_numbers(quick):
     tuning's, and a row's objective is the tuned scenario's own on the quick runs."""
     import json as _json
 
-    from ltsmc.experiments.report_real import FIRST_RUN, tuned_dir
-    from ltsmc.experiments.scenario import load_scenario
+    from ltsmc.paper.report_real import FIRST_RUN, tuned_dir
+    from ltsmc.scenarios.scenario import load_scenario
     md = (quick / "report.md").read_text()
     assert "## Tuned fairly under realistic drives and sensing (paper-fair redone)" in md
     assert "**The tuned laws under perturbations that bite.**" in md
@@ -205,10 +205,10 @@ def test_the_realistic_tuning_section_holds_its_own_numbers(quick):
 
 def test_side_by_side_runs_give_the_bits_of_one_by_one_in_order_and_raise_the_first_error():
     """The reproduction runs its independent simulations on one thread per core
-    (``experiments.side_by_side``): the results come back in the items' order, each the
+    (``paper.side_by_side``): the results come back in the items' order, each the
     same to the bit as run alone, and an error in one is raised, not lost."""
-    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
-    from ltsmc.experiments.side_by_side import side_by_side
+    from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
+    from ltsmc.paper.side_by_side import side_by_side
     names = ["paper-smc", "paper-ltsmc-noise", "smc-sign", "ltsmc-sat-noise"]
     scs = [load_scenario(shipped_scenario_path(n)).replace({"simulation.duration": 0.2})
            for n in names]

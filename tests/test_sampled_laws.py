@@ -196,7 +196,7 @@ def test_sampled_laws_predicting_over_a_delay_are_the_same_in_both_engines(name)
 
 @pytest.mark.parametrize("name", SAMPLED)
 def test_a_scenarios_sensor_delay_is_the_laws_unless_the_file_says_otherwise(name):
-    from ltsmc.experiments.scenario import parse_scenario
+    from ltsmc.scenarios.scenario import parse_scenario
     base = {"controller": {"type": name}, "sensor": {"delay": 2}}
     sc = parse_scenario(base)
     assert sc.controller.delay == 2 and sc.resolved["controller"]["delay"] == 2

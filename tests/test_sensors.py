@@ -19,7 +19,7 @@ from ltsmc.controllers import SMC
 from ltsmc.controllers.smc import smc_law_n
 from numba.extending import register_jitable
 from ltsmc.engine.stages import actuate, delay_command, sense
-from ltsmc.experiments.scenario import parse_scenario
+from ltsmc.scenarios.scenario import parse_scenario
 from ltsmc.plant.disturbances import MeasurementNoise
 from ltsmc.plant.sensors import Sensor
 

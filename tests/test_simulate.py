@@ -264,7 +264,7 @@ def test_plant_mismatch_uses_the_plant_not_the_nominal_model():
 
 
 def test_payload_changes_the_plant_not_the_controller():
-    from ltsmc.experiments import parse_scenario
+    from ltsmc.scenarios import parse_scenario
     base = {"simulation": {"duration": 2.0}, "controller": {"type": "computed-torque"}}
     a = parse_scenario(base).run()
     b = parse_scenario({**base, "uncertainty": {"payload": 2.0}}).run()

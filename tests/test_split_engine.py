@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ltsmc.engine import kernels
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
 
 
 def _short(name: str, **changes):
@@ -107,7 +107,7 @@ def test_a_cold_core_compiled_in_a_child_process_is_loaded_not_compiled_again(tm
     log = tmp_path / "log.json"
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
            "LTSMC_COMPILE_LOG": str(log)}
-    code = ("from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path\n"
+    code = ("from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path\n"
             "load_scenario(shipped_scenario_path('planar-2-smc')).replace("
             "{'simulation.duration': 0.01}).run_metrics()\n")
     subprocess.run([sys.executable, "-c", code], env=env, check=True)

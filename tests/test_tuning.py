@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ltsmc.util.validation import ParameterError
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
 from ltsmc.tuning import load_tuning
 from ltsmc.tuning.run import run_tuning
 
@@ -139,11 +139,11 @@ def test_paper_fair_reproduces_the_shipped_tuned_scenarios(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper-fair-real", "paper-fair-real-quintic"])
 def test_paper_fair_real_reproduces_what_ships(tmp_path, name):
-    """The tuned scenarios and restarts shipped in ltsmc/experiments/tuned/<name>/ are what
+    """The tuned scenarios and restarts shipped in ltsmc/paper/tuned/<name>/ are what
     `ltsmc tune <name>` finds with its seeds (24 and 10 min on 2 cores)."""
     import json
 
-    from ltsmc.experiments.report_real import tuned_dir
+    from ltsmc.paper.report_real import tuned_dir
     from ltsmc.tuning.ship import stored_restarts
     run_tuning(name, tmp_path / "t", quiet=True)
     info = json.loads((tuned_dir(name) / "tuning.json").read_text())
@@ -351,7 +351,7 @@ def test_a_batch_of_candidates_equals_each_candidate_alone(law, arm_name):
 
     from ltsmc import arms, simulate_metrics
     from ltsmc.plant.disturbances import BandLimitedWhiteNoise
-    from ltsmc.experiments.scenario import CONTROLLERS
+    from ltsmc.scenarios.scenario import CONTROLLERS
     from ltsmc.results.metrics import METRIC_FIELDS
     from ltsmc.plant.references import Step
     cls = CONTROLLERS[law]
@@ -559,11 +559,11 @@ def test_a_bad_suite_names_the_key(tuning_dir):
 @pytest.mark.slow
 def test_the_sliding_mode_family_benchmark_reproduces_what_ships(tmp_path):
     """`ltsmc tune sliding-mode-family` ranks the laws of each member as the shipped
-    leaderboards (ltsmc/experiments/tuned/sliding-mode-family/benchmark.json, the numbers of
+    leaderboards (ltsmc/paper/tuned/sliding-mode-family/benchmark.json, the numbers of
     docs/benchmark.md) say, with the same objectives on the evaluation runs."""
     import json
 
-    from ltsmc.experiments.report_real import tuned_dir
+    from ltsmc.paper.report_real import tuned_dir
     from ltsmc.tuning.suite import run_suite
     shipped = json.loads((tuned_dir("sliding-mode-family") / "benchmark.json").read_text())
     rep = run_suite("sliding-mode-family", tmp_path / "b", quiet=True)

@@ -107,7 +107,7 @@ def test_panda_as_urdf_equals_the_dh_arm(tmp_path):
 
 
 def test_urdf_scenario_runs(tmp_path):
-    from ltsmc.experiments.scenario import load_scenario
+    from ltsmc.scenarios.scenario import load_scenario
     _write(tmp_path, PLANAR)
     (tmp_path / "s.toml").write_text(
         'name = "u"\n[simulation]\nduration = 1.0\n[robot]\nurdf = "arm.urdf"\n'
@@ -297,7 +297,7 @@ def test_the_files_a_urdf_tuning_writes_run_again_from_another_folder(tmp_path):
     import shutil
 
     from ltsmc.cli import main
-    from ltsmc.experiments.scenario import load_scenario
+    from ltsmc.scenarios.scenario import load_scenario
     from ltsmc.tuning.run import run_tuning
     _write(tmp_path, PLANAR)
     (tmp_path / "base.toml").write_text(
@@ -400,7 +400,7 @@ def test_a_urdf_of_example_robot_data_is_named_by_the_package_and_kept_so(tmp_pa
     from importlib.metadata import PackageNotFoundError, distribution
 
     from ltsmc.arms.urdf import urdf_path
-    from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+    from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
     try:
         distribution("example-robot-data")
     except PackageNotFoundError:

@@ -15,7 +15,7 @@ from ltsmc import simulate
 from ltsmc.util.validation import ParameterError
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise
 from ltsmc.engine.stages import NotCompiledError
-from ltsmc.experiments.scenario import load_scenario
+from ltsmc.scenarios.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "own_law"
@@ -95,7 +95,7 @@ def test_one_law_file_in_a_new_folder_loads_its_compiled_kernel(tmp_path):
     folder) is the same module, and a new process loads its kernel from the disk cache
     (numba's cache hit, nothing compiled: a path-named module compiled the kernel again
     for every new folder); an edited copy is a module of its own."""
-    from ltsmc.experiments.scenario import controller_class
+    from ltsmc.scenarios.scenario import controller_class
     text = (EXAMPLE / "integral_smc.py").read_text()
     for name, body in (("a", text), ("b", text), ("edited", text + "\n# edited\n")):
         (tmp_path / name).mkdir()
@@ -106,7 +106,7 @@ def test_one_law_file_in_a_new_folder_loads_its_compiled_kernel(tmp_path):
     code = ("import sys\n"
             "from ltsmc.engine import kernels\n"
             "from ltsmc import simulate\n"
-            "from ltsmc.experiments.scenario import controller_class\n"
+            "from ltsmc.scenarios.scenario import controller_class\n"
             "cls = controller_class(sys.argv[1] + ':IntegralSMC')\n"
             "tr = simulate(cls(), duration=0.05, metrics=False)\n"
             "law, = [u for k, u in kernels._units.items() if k[0] == 'law']\n"

@@ -13,7 +13,7 @@ from ltsmc import arms
 from ltsmc.plant.actuators import Actuator
 from ltsmc.controllers import TDESMC, interface as li
 from ltsmc.engine.stages import actuate
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
 from ltsmc.plant.references import Step
 from ltsmc.plant.sensors import Sensor
 from ltsmc.engine.run import SimulationError, simulate
@@ -196,7 +196,7 @@ def test_tde_with_the_differentiators_acceleration_needs_the_second_order():
     """``acceleration = "sensor"`` reads Levant's second-order estimate (``c.qdd``): any
     other sensor is refused, naming the key, in a scenario file and in ``simulate``."""
     from ltsmc.util.validation import ParameterError
-    from ltsmc.experiments.scenario import parse_scenario
+    from ltsmc.scenarios.scenario import parse_scenario
     for sensor in ({}, {"velocity": "difference"},
                    {"velocity": "levant", "velocity_lipschitz": 100.0}):
         with pytest.raises(ParameterError, match="controller.acceleration"):

@@ -45,12 +45,13 @@ MOVED = {f"{__name__}.{old}": f"{__name__}.{new}" for old, new in {
     "uncertainty": "plant.uncertainty", "friction": "plant.friction",
     "actuators": "plant.actuators", "sensors": "plant.sensors",
     "trajectory": "results.trajectory", "metrics": "results.metrics",
-    "plotting": "results.plotting"}.items()}
+    "plotting": "results.plotting", "experiments": "scenarios",
+    "experiments.scenario": "scenarios.scenario"}.items()}
 
 
 class _Moved(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     """Finds a module of :data:`MOVED` by its old name: the module is the one at its
-    new place (imported once, under its new name)."""
+    new place (imported once, under its new name, and keeping its own spec)."""
 
     def find_spec(self, name, path=None, target=None):
         if name in MOVED:
@@ -58,11 +59,14 @@ class _Moved(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         return None
 
     def create_module(self, spec):
-        return import_module(MOVED[spec.name])
+        module = import_module(MOVED[spec.name])
+        spec.loader_state = module.__spec__      # the import system overwrites __spec__
+        return module
 
     def exec_module(self, module):
-        pass
+        module.__spec__ = module.__spec__.loader_state
 
 
 if not any(isinstance(f, _Moved) for f in sys.meta_path):
-    sys.meta_path.append(_Moved())
+    sys.meta_path.insert(0, _Moved())     # before the path finders: a leftover folder
+    #                                       of the old layout is not a namespace package

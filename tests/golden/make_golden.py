@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ltsmc.experiments.scenario import load_scenario, shipped_scenario_path, shipped_scenarios
+from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path, shipped_scenarios
 
 HERE = Path(__file__).resolve().parent
 TIMES = (0.5, 1.0, 1.001, 1.2, 1.5, 2.0, 3.0, 5.0, 7.5, 10.0)

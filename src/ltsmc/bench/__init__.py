@@ -131,7 +131,7 @@ with kernel_cache(_CACHE):
 
 
 def _limit_args(batch: int, duration: float):
-    from ..experiments.scenario import load_scenario, shipped_scenario_path
+    from ..scenarios.scenario import load_scenario, shipped_scenario_path
     from ..engine.inputs import n_samples_for, run_streams
 
     sc = load_scenario(shipped_scenario_path(SCENARIO))
@@ -256,7 +256,7 @@ def run_bench(batch: int = 1000, duration: float = 10.0, threads: int = 2, repea
               progress: bool = True, fused: bool = True) -> dict[str, Any]:
     """Run the benchmark and return its figures (``progress``: say what runs, on stderr;
     ``fused``: time the fused kernel beside the split engine, compiling it once)."""
-    from ..experiments.scenario import load_scenario, shipped_scenario_path
+    from ..scenarios.scenario import load_scenario, shipped_scenario_path
     from ..engine.run import simulate, simulate_metrics
 
     def say(msg: str) -> None:

@@ -100,7 +100,7 @@ def run_arm_bench(name: str, states: int = 4000, repeat: int = 3,
     if batch > 0:
         from dataclasses import replace
 
-        from ..experiments.scenario import load_scenario, shipped_scenario_path
+        from ..scenarios.scenario import load_scenario, shipped_scenario_path
         sc = load_scenario(shipped_scenario_path(f"{name}-smc")).replace(
             {"simulation.duration": duration, "simulation.batch": batch})
         rows = {}

@@ -38,7 +38,7 @@ def cold_compile(progress: Callable[[str], None] | None = None,
     :data:`COLD_SCENARIOS`): ``cold_s`` (the first run on an empty cache), ``warm_s``
     (the best of two more on the cache it filled) and ``compile_s``, their difference.
     Minutes on a slow machine, which is why only ``ltsmc bench --cold`` runs it."""
-    from ..experiments.scenario import shipped_scenario_path
+    from ..scenarios.scenario import shipped_scenario_path
     rows: dict[str, dict[str, Any]] = {}
     for label, name in (scenarios or COLD_SCENARIOS).items():
         if progress:
@@ -55,7 +55,7 @@ def cold_compile(progress: Callable[[str], None] | None = None,
             cold = _process(run, tmp, {**env, "LTSMC_COMPILE_LOG": str(log)})[0]
             units = _read_log(log)
             warm = min(_process(run, tmp, env)[0] for _ in range(2))
-            from ..experiments.scenario import load_scenario
+            from ..scenarios.scenario import load_scenario
             other = Path(tmp, "other.toml")
             other.write_text(load_scenario(short).replace(
                 {"controller.type": NEW_LAW}).to_toml())

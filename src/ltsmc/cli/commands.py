@@ -17,8 +17,8 @@ EXIT_FAILED = 1
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from ..experiments.outputs import write_run
-    from ..experiments.scenario import load_scenario, resolve_scenario_arg
+    from ..scenarios.outputs import write_run
+    from ..scenarios.scenario import load_scenario, resolve_scenario_arg
 
     path = resolve_scenario_arg(args.scenario)
     scenario = load_scenario(path)
@@ -98,14 +98,14 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def _shipped_files() -> dict[str, Any]:
     """The shipped scenario files by name, read without importing the simulator."""
     from importlib import resources
-    folder = resources.files("ltsmc.experiments") / "scenarios"
+    folder = resources.files("ltsmc.scenarios") / "shipped"
     return {p.name[:-5]: p for p in sorted(folder.iterdir(), key=lambda p: p.name)
             if p.name.endswith(".toml")}
 
 
 def cmd_arm(args: argparse.Namespace) -> int:
     from ..arms import Arm, load
-    from ..arms.show import chain_figure, chain_table
+    from ..results.arm_figures import chain_figure, chain_table
     lock = {}
     for item in args.lock or []:
         name, sep, value = item.partition("=")
@@ -167,7 +167,7 @@ def cmd_laws(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from ..experiments.reproduce import reproduce
+    from ..paper.reproduce import reproduce
 
     reproduce(Path(args.out), quick=args.quick, progress=not args.quiet)
     return 0

@@ -33,7 +33,7 @@ def warm_arm(arm: str, width: int) -> tuple[str, int, float, str]:
     that is not installed (the UR5's URDF comes with example-robot-data) is skipped with
     that one line, not raised across the process boundary."""
     from ..util.validation import ParameterError
-    from ..experiments.scenario import load_scenario, shipped_scenario_path
+    from ..scenarios.scenario import load_scenario, shipped_scenario_path
     t0 = time.perf_counter()
     try:
         sc = load_scenario(shipped_scenario_path(ARMS[arm]))

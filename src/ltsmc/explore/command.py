@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("explore", "needs the web extra: pip install 'ltsmc[explore]' "
                              f"({err.name} is missing)", show_value=False) from None
     from .server import LOOPBACK, serve
-    from ..experiments.scenario import load_scenario, resolve_scenario_arg
+    from ..scenarios.scenario import load_scenario, resolve_scenario_arg
     from .desk import Desk
     from .tune import Tuner
     host = args.host or LOOPBACK

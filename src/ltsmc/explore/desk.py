@@ -3,7 +3,7 @@ declares, and one call that runs it with overrides and returns what the page dra
 
 Every request is ``overrides``, a table of dotted scenario keys (``{"controller.K": 20.0,
 "disturbance.rms": 1.0, "simulation.batch": 16}``) applied to the base scenario with
-:meth:`ltsmc.experiments.scenario.Scenario.replace`, which validates them exactly as a
+:meth:`ltsmc.scenarios.scenario.Scenario.replace`, which validates them exactly as a
 scenario file is validated: a bad key or value raises the same one-line
 :class:`ltsmc.ParameterError` the CLI prints.  The run is the scenario's own
 (:meth:`Scenario.run`, the compiled engine, the scenario's seeds), so that the TOML of
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..util.validation import ParameterError
-from ..experiments.scenario import Scenario
+from ..scenarios.scenario import Scenario
 from ..studies.analysis import describe, paired
 
 __all__ = ["Desk", "METRICS", "law_controls"]

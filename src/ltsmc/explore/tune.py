@@ -91,7 +91,7 @@ class Tuner:
         if code != 0:
             err = (proc.stderr.read() if proc.stderr else "").strip().splitlines()
             return {**out, "state": "failed", "message": err[-1] if err else f"exit {code}"}
-        from ..experiments.scenario import load_scenario
+        from ..scenarios.scenario import load_scenario
         tuned = load_scenario(where / "out" / "tuned" / f"{job['law']}.toml")
         ctrl = tuned.resolved["controller"]
         return {**out, "state": "done", "done": job["budget"],

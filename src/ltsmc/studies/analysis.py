@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from ..experiments.document import Document
-from ..experiments.document import fmt
+from ..util.document import Document
+from ..util.document import fmt
 from ..results.metrics import METRIC_FIELDS
 from ..results.plotting import plt, save_figure  # headless backend chosen there
 from .spec import Study

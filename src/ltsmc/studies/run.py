@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..experiments.outputs import csv_text, dumps_json
+from ..scenarios.outputs import csv_text, dumps_json
 from ..results.trajectory import atomic_write_text
 from .analysis import StudyData, cell_table, summarize
 from .execute import execute, study_paths

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from ..util.validation import ParameterError, positive_int, read_toml
-from ..experiments.scenario import (Scenario, load_scenario, parse_scenario,
+from ..scenarios.scenario import (Scenario, load_scenario, parse_scenario,
                                     resolve_scenario_arg, resolved_law_type)
 from .store import STORED_JOINTS
 
@@ -124,7 +124,7 @@ def parse_study(data: dict[str, Any], base_dir: Path | None = None) -> Study:
                 raise ParameterError("base", f"no scenario file {str(path)!r} (a relative "
                                      "path is read from the study file's folder)", base)
         else:
-            from ..experiments.scenario import shipped_scenarios
+            from ..scenarios.scenario import shipped_scenarios
             near = base_dir / f"{base}.toml" if base_dir is not None else None
             if near is not None and near.is_file():
                 path = near

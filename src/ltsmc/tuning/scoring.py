@@ -73,13 +73,8 @@ def _evaluate(tu: Tuning, law: str, candidates: list[np.ndarray], runs: list[int
     ctrls = [first.controller] + [first.controller_with(ch) for ch in changes[1:]]
     G = np.concatenate([np.repeat(c.gains_vector()[None, :], len(runs), axis=0)
                         for c in ctrls])
-    s = first.simulation
-    return simulate_metrics(
-        first.controller, first.reference, first.disturbance, first.plant,
-        duration=s.duration, control_dt=s.control_dt, substeps=s.substeps, seed=s.seed,
-        runs=runs * len(candidates), uncertainty=first.uncertainty,
-        measurement=first.measurement, actuator=first.actuator, friction=first.friction,
-        sensor=first.sensor, raise_on_failure=False, gains=G, lanes=TUNING_LANES)
+    return simulate_metrics(**first.setup(), runs=runs * len(candidates),
+                            raise_on_failure=False, gains=G, lanes=TUNING_LANES)
 
 
 def convergence(trace: list[float]) -> dict:

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..util import libm
 from ..util.validation import ParameterError, positive_int, read_toml
-from ..experiments.scenario import (CONTROLLERS, Scenario, controller_class, load_scenario,
+from ..scenarios.scenario import (CONTROLLERS, Scenario, controller_class, load_scenario,
                                     resolve_scenario_arg, shipped_scenarios)
 from ..results.metrics import METRIC_FIELDS
 

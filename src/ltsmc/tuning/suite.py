@@ -131,7 +131,7 @@ def _g(v: float, digits: int = 4) -> str:
 
 def _write(name: str, tunings: dict, reps: dict, boards: dict, out: Path, wall: float
            ) -> None:
-    from ..experiments.document import Document
+    from ..util.document import Document
     doc = Document(f"Benchmark {name}")
     doc.p(f"{len(tunings)} tunings, {sum(len(t.laws) for t in tunings.values())} law "
           f"tunings in all, {wall / 60:.1f} min on this machine. Each law of a tuning had "

@@ -58,7 +58,7 @@ def write_outputs(tu: Tuning, rows: list[dict], best: dict, out: Path,
     disguised = {k: v for k, v in disguised.items() if v is not None}
     _convergence_figure(tu, rows, out / "convergence.png")
     _pareto_figure(tu, rows, out / "pareto.png")
-    from ..experiments.document import Document
+    from ..util.document import Document
     doc = Document(f"Tuning {tu.name}")
     doc.p(f"Base `{tu.base.name}`; budget {tu.budget} evaluations per law "
           f"({tu.generations} generations of {tu.population}); {tu.seeds} tuning runs per "

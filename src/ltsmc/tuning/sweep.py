@@ -30,7 +30,7 @@ def sweep_folder(out: Path, metric: str, weight: float) -> Path:
 
 def write_sweep(tu: Tuning, reps: dict[float, dict], out: Path) -> None:
     """DIR/summary.md / .html, sweep.csv and sweep.png across the weights."""
-    from ..experiments.document import Document
+    from ..util.document import Document
     from ..studies.analysis import describe, paired
     metric, weights = tu.sweep
     doc = Document(f"Tuning {tu.name}: the laws across the {metric} weight")

@@ -1,6 +1,6 @@
 """The tables of a scenario file, one parser each (``scenario-format.md``): every key
 checked, every default filled in, each returning the ready object and its resolved table
-(:mod:`ltsmc.experiments.scenario` assembles them into a :class:`Scenario`)."""
+(:mod:`ltsmc.scenarios.scenario` assembles them into a :class:`Scenario`)."""
 
 from __future__ import annotations
 

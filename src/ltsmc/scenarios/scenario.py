@@ -30,7 +30,7 @@ from ..engine.inputs import n_samples_for
 from ..engine.run import simulate, simulate_metrics
 from ..results.trajectory import Trajectory
 from ..plant.uncertainty import Uncertainty
-from .scenario_tables import (_actuator, _arm, _build, _check_keys, _constants,
+from .tables import (_actuator, _arm, _build, _check_keys, _constants,
                               _dataclass_table, _disturbance, _friction, _measurement,
                               _reference, _sensor, _table, _uncertainty)
 
@@ -76,36 +76,38 @@ class Scenario:
     friction: JointFriction | None = None
     sensor: Sensor | None = None
 
+    def setup(self) -> dict[str, Any]:
+        """What this scenario gives :func:`ltsmc.simulate` and
+        :func:`ltsmc.simulate_metrics`, by their keyword names: the one place a scenario is
+        spelled out as a run's arguments (its runs, records and engine are the caller's)."""
+        s = self.simulation
+        return dict(controller=self.controller, reference=self.reference,
+                    disturbance=self.disturbance, plant=self.plant, duration=s.duration,
+                    control_dt=s.control_dt, substeps=s.substeps, batch=s.batch, seed=s.seed,
+                    uncertainty=self.uncertainty, measurement=self.measurement,
+                    actuator=self.actuator, friction=self.friction, sensor=self.sensor)
+
     def run(self, runs: list[int] | None = None, engine_name: str = "fast",
             record_every: int | None = None, threads: int | None = None,
             spectra: bool = True, lanes: int | None = None) -> Trajectory:
         """Simulate this scenario (all ``batch`` runs unless ``runs`` is given;
         ``spectra``, ``lanes``: as :func:`ltsmc.simulate`)."""
-        s = self.simulation
+        every = self.simulation.record_every if record_every is None else record_every
         return simulate(
-            self.controller, self.reference, self.disturbance, self.plant,
-            duration=s.duration, control_dt=s.control_dt, substeps=s.substeps,
-            batch=s.batch, seed=s.seed, runs=runs, uncertainty=self.uncertainty,
-            record_every=s.record_every if record_every is None else record_every,
+            **self.setup(), runs=runs, record_every=every,
             engine_name=engine_name,  # type: ignore[arg-type]
             info={"scenario": self.resolved, "scenario_name": self.name}, threads=threads,
-            measurement=self.measurement, actuator=self.actuator, friction=self.friction,
-            sensor=self.sensor, spectra=spectra, lanes=lanes)
+            spectra=spectra, lanes=lanes)
 
     def run_metrics(self, runs: list[int] | None = None, engine_name: str = "fast",
                     threads: int | None = None, raise_on_failure: bool = True,
                     lanes: int | None = None) -> StepMetrics:
         """The metrics of this scenario's runs, without materialising trajectories
         (``lanes``: as :func:`ltsmc.simulate`)."""
-        s = self.simulation
         return simulate_metrics(
-            self.controller, self.reference, self.disturbance, self.plant,
-            duration=s.duration, control_dt=s.control_dt, substeps=s.substeps,
-            batch=s.batch, seed=s.seed, runs=runs, uncertainty=self.uncertainty,
+            **self.setup(), runs=runs,
             engine_name=engine_name,  # type: ignore[arg-type]
-            threads=threads, measurement=self.measurement, raise_on_failure=raise_on_failure,
-            actuator=self.actuator, friction=self.friction, sensor=self.sensor, name=self.name,
-            lanes=lanes)
+            threads=threads, raise_on_failure=raise_on_failure, name=self.name, lanes=lanes)
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.resolved)
@@ -368,7 +370,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
 # ----------------------------------------------------------------------------- shipped
 def _scenario_dir():
-    return resources.files("ltsmc.experiments") / "scenarios"
+    return resources.files("ltsmc.scenarios") / "shipped"
 
 
 def shipped_scenarios() -> list[str]:

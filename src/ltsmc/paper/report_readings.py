@@ -12,8 +12,8 @@ from ..plant.actuators import PUMA560_PEAK_TORQUE
 from ..results.metrics import StepMetrics
 from ..results.trajectory import Trajectory
 from .claims import CLAIMS
-from .document import fmt_joints as _j
-from .scenario import Scenario
+from ..util.document import fmt_joints as _j
+from ..scenarios.scenario import Scenario
 
 __all__ = ["readings_items"]
 

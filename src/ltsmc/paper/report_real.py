@@ -3,7 +3,7 @@
 K_D in the SMC spaces, three restarts and the chattering weight swept, for the paper's
 step and for a move within the joints' ranges.
 
-The tunings ship in ``ltsmc/experiments/tuned/<tuning>/`` (``python -m ltsmc.tuning.ship``:
+The tunings ship in ``ltsmc/paper/tuned/<tuning>/`` (``python -m ltsmc.tuning.ship``:
 each weight's tuned scenarios and ``tuning.json`` with every restart's best and verdict);
 here each tuned law runs on seeds the tuner never saw, LTSMC's runs are checked for a law
 in disguise (``Controller.disguised_as``), and the laws tuned at the first tuning's weight
@@ -22,8 +22,8 @@ import numpy as np
 
 from ..results.metrics import StepMetrics
 from ..tuning.scoring import PENALTY
-from .document import Document, fmt
-from .scenario import load_scenario
+from ..util.document import Document, fmt
+from ..scenarios.scenario import load_scenario
 from .side_by_side import side_by_side
 
 if TYPE_CHECKING:
@@ -49,7 +49,7 @@ PERTURBATIONS = (
 
 
 def tuned_dir(name: str) -> Path:
-    return Path(str(resources.files("ltsmc.experiments") / "tuned" / name))
+    return Path(str(resources.files("ltsmc.paper") / "tuned" / name))
 
 
 @dataclass

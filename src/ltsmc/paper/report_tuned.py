@@ -16,8 +16,8 @@ import numpy as np
 
 from ..plant.actuators import PUMA560_PEAK_TORQUE, PUMA560_TORQUE_SOURCE
 from ..results.metrics import StepMetrics
-from .document import Document, fmt, fmt_joints as _j
-from .scenario import load_scenario, shipped_scenario_path
+from ..util.document import Document, fmt, fmt_joints as _j
+from ..scenarios.scenario import load_scenario, shipped_scenario_path
 
 __all__ = ["TUNED_LAWS", "TUNED_SEEDS", "TunedRuns", "run_tuned", "tuned_section"]
 
@@ -169,7 +169,7 @@ def tuned_section(doc: Document, runs: TunedRuns, figures_dir: Path | None = Non
         "limit when it moves alone (the other joints held at q = 0) is the time-optimal "
         "bang-bang move, full torque to accelerate and then full torque to brake, against "
         "gravity, switched so that it stops at the target (integrated in the phase plane with "
-        "the model's M_jj(q) and G_j(q), `experiments/physics.py`): its 10–90 % rise is "
+        "the model's M_jj(q) and G_j(q), `paper/physics.py`): its 10–90 % rise is "
         f"{_j(exact)} s, or {_j(over)} s if it may stop {over_pct:g} % past the target, as "
         "the constraint allows. The fastest tuned rises (mean over the unseen seeds) are "
         + " / ".join(f"{fmt(r)} s ({law})" for r, law in zip(best_rise, fastest))

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .arm import Arm
+from ..arms.arm import Arm
 
 __all__ = ["chain_table", "chain_figure"]
 
@@ -38,7 +38,7 @@ def chain_table(arm: Arm) -> str:
 def chain_figure(arm: Arm, path: str | Path) -> Path:
     """Draw the joint frames at q = 0 (origins joined by the links, each joint's axis as an
     arrow) and save a PNG."""
-    from ..results.plotting import plt, save_figure
+    from .plotting import plt, save_figure
     T = arm.link_poses(np.zeros(arm.n))                       # (n, 4, 4)
     origins = np.vstack([np.zeros(3), T[:, :3, 3]])
     fig = plt.figure(figsize=(6, 6))

@@ -19,7 +19,7 @@ import numpy as np
 from ..util.validation import ParameterError
 from ..models import Puma560
 from ..engine.inputs import run_streams
-from .scenario import Scenario
+from ..scenarios.scenario import Scenario
 
 __all__ = ["continuous_run"]
 

@@ -1,5 +1,5 @@
 """The runs of ``ltsmc reproduce``: which shipped scenarios, under which conditions and
-for how long (read by the runner, :mod:`ltsmc.experiments.reproduce`, and by the report
+for how long (read by the runner, :mod:`ltsmc.paper.reproduce`, and by the report
 that describes them)."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The report's rise-time explanations: what the paper's 0.4 s rise needs from the drives,
 the rise no reading of the printed gains can beat, and the rise under the disturbance.
 
-Every number comes from the model (``experiments/physics.py``) or from the runs.
+Every number comes from the model (``paper/physics.py``) or from the runs.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from ..plant.actuators import PUMA560_PEAK_TORQUE, PUMA560_TORQUE_SOURCE
 from ..results.metrics import StepMetrics
 from ..results.trajectory import Trajectory
 from .claims import CLAIMS
-from .document import fmt, fmt_joints as _j
-from .scenario import Scenario
+from ..util.document import fmt, fmt_joints as _j
+from ..scenarios.scenario import Scenario
 
 __all__ = ["rise_items", "k_bound_coverage"]
 
@@ -98,7 +98,7 @@ def rise_items(sc: dict[str, Scenario], tr: dict[str, Trajectory],
         f"brake, {together['T']:.3f} s in all, {together['a']:.1f} rad/s² both ways) takes "
         f"{_j(alone)} N m on each joint moving alone and {_j(together['peak_tau'])} N m with "
         "all three moving together (inverse dynamics along the profile, "
-        "`experiments/physics.py`): against the PUMA 560 maximum joint torques, "
+        "`paper/physics.py`): against the PUMA 560 maximum joint torques, "
         f"{_limits()} N m ({PUMA560_TORQUE_SOURCE}), that is {_j(alone / lim)}× the limit "
         f"per joint alone and {_j(together['peak_tau'] / lim)}× with all three moving. "
         "The fastest move a joint alone can make at its limit (the time-optimal bang-bang "

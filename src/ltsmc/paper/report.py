@@ -12,8 +12,8 @@ from ..plant.actuators import PUMA560_PEAK_TORQUE
 from ..results.metrics import StepMetrics
 from ..results.trajectory import Trajectory
 from .claims import CLAIMS, ClaimRow
-from .document import Document, fmt, fmt_joints as _j
-from .scenario import Scenario
+from ..util.document import Document, fmt, fmt_joints as _j
+from ..scenarios.scenario import Scenario
 
 if TYPE_CHECKING:
     from .report_real import RealRuns
@@ -150,7 +150,7 @@ def _explanations(doc: Document, sc: dict[str, Scenario], tr: dict[str, Trajecto
         "model the loop is M(q) Ṡ = −K sat(S/φ), so that constant torque, coupled through "
         "M⁻¹, holds the other sliding variables inside their layers where their own "
         "restoring torque balances it: S_i = φ_i K_s M_is / (K_i M_ss) "
-        "(`experiments/physics.py`). Predicted at the final pose: "
+        "(`paper/physics.py`). Predicted at the final pose: "
         + ", ".join(f"S{j + 1} = {fmt(S_pred[j])}" for j in others)
         + "; measured (mean over the last 1 s): "
         + ", ".join(f"S{j + 1} = {fmt(S_meas[j])}" for j in others)
@@ -254,7 +254,7 @@ def _explanations(doc: Document, sc: dict[str, Scenario], tr: dict[str, Trajecto
 
 
 def _sensitivity(doc: Document, sc: dict[str, Scenario], m: dict[str, StepMetrics]) -> None:
-    from .paper_runs import RUNS
+    from .runs import RUNS
     doc.h2("Sensitivity runs")
     rows = []
     for r in RUNS:

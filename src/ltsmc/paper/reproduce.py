@@ -12,13 +12,13 @@ from ..results import plotting
 from ..results.metrics import METRIC_UNITS, StepMetrics, compute_metrics
 from ..results.trajectory import Trajectory, atomic_write_text
 from .claims import evaluate_claims
-from .outputs import csv_text, dumps_json
-from .paper_runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LONG_DURATION, LONG_RUN,
+from ..scenarios.outputs import csv_text, dumps_json
+from .runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LONG_DURATION, LONG_RUN,
                          QUICK_DURATION, ROBUST_CONDITIONS, ROBUST_SEEDS, RUNS, Run)
 from .report import build_report
 from .report_real import run_real
 from .report_tuned import run_tuned
-from .scenario import Scenario, load_scenario, shipped_scenario_path
+from ..scenarios.scenario import Scenario, load_scenario, shipped_scenario_path
 from .side_by_side import side_by_side
 
 __all__ = ["reproduce", "RUNS", "Run"]
@@ -87,7 +87,7 @@ def run_robustness(quick: bool) -> dict[tuple[str, str], StepMetrics]:
 
 def run_continuous(quick: bool) -> dict[str, dict]:
     """The paper's scenarios in continuous time with RK45 (ode45's method; see
-    ``experiments/continuous.py``), each stopped after ``CONTINUOUS_MAX_EVALS``
+    ``paper/continuous.py``), each stopped after ``CONTINUOUS_MAX_EVALS``
     right-hand-side evaluations if its step size collapses."""
     from .continuous import continuous_run
     out = {}

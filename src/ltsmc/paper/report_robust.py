@@ -8,8 +8,8 @@ import numpy as np
 
 from ..results.metrics import StepMetrics
 from ..results.trajectory import Trajectory
-from .document import Document, fmt, fmt_joints as _j
-from .scenario import Scenario
+from ..util.document import Document, fmt, fmt_joints as _j
+from ..scenarios.scenario import Scenario
 
 __all__ = ["robustness_section", "continuous_section"]
 
@@ -22,7 +22,7 @@ def robustness_section(doc: Document, robust: dict[tuple[str, str], StepMetrics]
                        sc: dict[str, Scenario]) -> None:
     """Section: the paper's noisy pair over seeded runs, plant ≠ model, sensor noise."""
     from ..studies.analysis import describe, paired
-    from .paper_runs import ROBUST_CONDITIONS
+    from .runs import ROBUST_CONDITIONS
     conds = [c for c, _ in ROBUST_CONDITIONS]
     n = robust[(conds[0], "SMC")].rms_ss.shape[0]
     c_s, c_l = sc["paper-smc-noise"].controller, sc["paper-ltsmc-noise"].controller
@@ -116,13 +116,13 @@ def continuous_section(doc: Document, cont: dict[str, dict], tr: dict[str, Traje
                        ) -> None:
     """Section: the paper's runs in continuous time with RK45 (ode45's method)."""
     from ..results.metrics import total_variation_rate
-    from .paper_runs import CONTINUOUS_MAX_EVALS
+    from .runs import CONTINUOUS_MAX_EVALS
     doc.h2("Continuous time, variable step: can the solver hide the chattering?")
     doc.p("A Simulink model of the paper would by default integrate with ode45 (Dormand–Prince "
           "RK45, relative tolerance 1e-3), evaluating the controller at every solver stage "
           "instead of holding it over a 1 ms sample. The same runs with scipy's "
           "`solve_ivp(method=\"RK45\", rtol=1e-3, atol=1e-6)`, the error integral as a state, "
-          "the same held disturbance values (`experiments/continuous.py`); torque TV on a "
+          "the same held disturbance values (`paper/continuous.py`); torque TV on a "
           "1 kHz dense output, at the solver's own steps, and in the sampled-data run over the "
           "same window:")
     rows = []
