@@ -57,7 +57,7 @@ def test_trajectories_converge_as_the_substeps_double():
 def test_friction_dissipates_the_energy_of_the_unforced_arm():
     """With zero torque (a law that commands nothing) and an initial velocity the total
     energy can only fall, at the rate qd . F(qd) >= 0."""
-    from ltsmc.engine import stages
+    from ltsmc.engine import puma_integrator
     from ltsmc.models import Puma560
     m = Puma560()
     p = m.params
@@ -66,7 +66,7 @@ def test_friction_dissipates_the_energy_of_the_unforced_arm():
     e = [float(m.energy(q[:, 0], qd[:, 0]))]
     z = np.zeros(1)
     for _ in range(200):
-        stages.integrate(p, q, qd, z, z, z, 1e-3, 1, FR.vector())
+        puma_integrator.integrate(p, q, qd, z, z, z, 1e-3, 1, FR.vector())
         e.append(float(m.energy(q[:, 0], qd[:, 0])))
     assert np.all(np.diff(e) < 0) and e[0] - e[-1] > 1.0
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ltsmc.engine import stages
+from ltsmc.engine import puma_integrator
 from ltsmc.controllers import SMC, LTSMC, AdaptiveSMC, ComputedTorque, SuperTwisting
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise, hold_ratio
 from ltsmc.models import Puma560, Puma560Constants
@@ -27,7 +27,7 @@ def free_motion(h: float, t_end: float, q0=(0.2, -0.4, 0.9), qd0=(1.0, -0.5, 0.8
     n = round(t_end / h)
     hist = [np.concatenate([q, qd])]
     for _ in range(n):
-        stages.integrate(P, q, qd, *tau, h, 1)
+        puma_integrator.integrate(P, q, qd, *tau, h, 1)
         hist.append(np.concatenate([q, qd]))
     return np.array(hist)
 
@@ -67,7 +67,7 @@ def test_the_engines_rk4_converges_with_order_four(engine_name):
 
 
 def test_the_test_integrator_is_the_engines_to_rounding():
-    """``stages.integrate`` (the 3-joint RK4 the energy tests below use) computes the
+    """``puma_integrator.integrate`` (the 3-joint RK4 the energy tests below use) computes the
     engine's step: one fall, both ways, agree to rounding."""
     tr = _fall(4, "reference", duration=0.2)
     x = free_motion(0.05 / 4, 0.2, q0=tuple(tr.q[0, 0]), qd0=tuple(tr.qd[0, 0]))
@@ -120,7 +120,7 @@ def test_row_k_holds_state_and_the_torque_applied_after_it():
     tr = simulate(SMC(), duration=0.01, disturbance=NOISE, seed=3)
     q, qd = tr.q[0, 0].copy(), tr.qd[0, 0].copy()
     u = tr.tau[0, 0] + tr.d[0, 0]
-    stages.integrate(P, q, qd, *u, 0.001, 1)
+    puma_integrator.integrate(P, q, qd, *u, 0.001, 1)
     np.testing.assert_array_equal(q, tr.q[0, 1])
     tau0 = SMC().step(np.zeros(3), tr.q[0, 0], tr.qd[0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], 1e-3)
     np.testing.assert_array_equal(tau0.tau[0], tr.tau[0, 0])

@@ -45,9 +45,9 @@ def test_one_core_serves_a_plant_with_and_without_friction():
 def test_a_batch_of_at_most_32_runs_runs_in_16_lane_blocks_with_the_same_bits():
     """Small batches run in narrow blocks (a block computes all its lanes); the runs are
     the same to the bit as in 64-lane blocks."""
-    from ltsmc.engine import stages
-    assert stages.block_width(1) == stages.block_width(32) == 16
-    assert stages.block_width(33) == 64
+    from ltsmc.engine import blocks
+    assert blocks.block_width(1) == blocks.block_width(32) == 16
+    assert blocks.block_width(33) == 64
     sc = _short("paper-smc-noise", **{"simulation.batch": 3})
     narrow = sc.run(record_every=1)
     wide = sc.run(record_every=1, lanes=64)

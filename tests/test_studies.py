@@ -70,7 +70,7 @@ def test_one_and_two_workers_and_dask_give_identical_results(tmp_path):
 def test_the_default_chunk_is_the_engines_block():
     """A block of the engine costs the same however few of its lanes hold runs, so a study
     without a chunk runs its tasks a block each, the last one holding the rest."""
-    from ltsmc.engine.stages import LANES
+    from ltsmc.engine.blocks import LANES
     from ltsmc.studies.spec import parse_study
     study = parse_study({"name": "d", "base": "paper-smc-noise", "seeds": 130})
     assert study.chunk == LANES

@@ -14,7 +14,7 @@ from ltsmc import arms
 from ltsmc import simulate
 from ltsmc.util.validation import ParameterError
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise
-from ltsmc.engine.stages import NotCompiledError
+from ltsmc.engine.blocks import NotCompiledError
 from ltsmc.scenarios.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -38,7 +38,8 @@ from typing import Any, Callable
 import numba
 import numpy as np
 
-from ..engine import stages
+from ..engine import blocks
+from ..engine import puma_integrator
 from ..engine import kernels
 from ..engine import providers
 from ..util.kernelcache import kernel_cache
@@ -85,7 +86,7 @@ def _limit_scalar_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
             st, sn = sn, st
             for i in range(3):
                 u[i] = tau[i, 0] + noise[k // ratio, i, b]
-            x[0], x[1], x[2], v[0], v[1], v[2] = stages.rk4_step(
+            x[0], x[1], x[2], v[0], v[1], v[2] = puma_integrator.rk4_step(
                 P, 0, x[0], x[1], x[2], v[0], v[1], v[2], u[0], u[1], u[2], dt, fr)
         for i in range(3):
             out[i, b] = x[i]
@@ -143,7 +144,7 @@ def _limit_args(batch: int, duration: float):
     n_held = (n - 1) // ratio + 1
     noise = np.stack([dist.values(run_streams(0, b).disturbance, n_held, dist.hold)
                       for b in range(batch)], axis=-1).copy()          # (n_held, 3, B)
-    W = stages.LANES
+    W = blocks.LANES
     o = tuple(ctrl.options())
     G = np.repeat(ctrl.gains_vector()[:, None], W, 1).copy()
     PH = np.repeat(ctrl.model.params[:, None], W, 1).copy()
@@ -152,11 +153,11 @@ def _limit_args(batch: int, duration: float):
             np.empty((3, batch)))
 
 
-def _run_limit(fn, args, batch: int, threads: int, options: tuple = stages._LLVM_OPTIONS
+def _run_limit(fn, args, batch: int, threads: int, options: tuple = blocks._LLVM_OPTIONS
                ) -> None:
     kernels._compile(fn, _CACHE, tuple(numba.typeof(a) for a in (*args, 0, 0)), options)
     bounds = np.linspace(0, batch, threads + 1).round().astype(int)
-    bounds = [min(batch, int(-(-b // stages.LANES) * stages.LANES)) for b in bounds]
+    bounds = [min(batch, int(-(-b // blocks.LANES) * blocks.LANES)) for b in bounds]
     spans = [(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
     if len(spans) == 1:
         fn(*args, *spans[0])

@@ -16,7 +16,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable
 
-from ..engine import stages
+from ..engine import blocks
 from ..util.kernelcache import cache_base
 
 __all__ = ["ARMS", "check_arms", "warm_arm", "warmup"]
@@ -39,7 +39,7 @@ def warm_arm(arm: str, width: int) -> tuple[str, int, float, str]:
         sc = load_scenario(shipped_scenario_path(ARMS[arm]))
     except (ParameterError, ImportError) as err:
         return arm, width, time.perf_counter() - t0, str(err).splitlines()[0]
-    batch = 1 if width <= stages.SMALL_BATCH else stages.SMALL_BATCH + 1
+    batch = 1 if width <= blocks.SMALL_BATCH else blocks.SMALL_BATCH + 1
     sc = sc.replace({"simulation.duration": 2 * sc.simulation.control_dt,
                      "simulation.batch": batch, "simulation.record": "metrics"})
     import warnings
@@ -67,7 +67,7 @@ def warmup(arms: list[str] | None = None, jobs: int = 2,
     Returns the finished ``(arm, width, seconds, skipped)`` (:func:`warm_arm`) in order
     of completion."""
     arms = check_arms(arms)
-    work = [(a, w) for a in arms for w in (stages.LANES, stages.NARROW)]
+    work = [(a, w) for a in arms for w in (blocks.LANES, blocks.NARROW)]
     done = []
     if jobs <= 1:
         for a, w in work:

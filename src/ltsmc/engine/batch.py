@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from . import stages
+from . import blocks
 from . import compiled
 from . import kernels
 from ..util.validation import ParameterError
@@ -147,10 +147,10 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
             raise ParameterError("gains", f"must be finite, one row per run ({n_runs} runs)",
                                  G.shape)
     opts = tuple(int(x) for x in controller.options())
-    if len(opts) > stages.N_OPTIONS:
-        raise ParameterError("controller", f"a law may have at most {stages.N_OPTIONS} "
+    if len(opts) > blocks.N_OPTIONS:
+        raise ParameterError("controller", f"a law may have at most {blocks.N_OPTIONS} "
                              "options", len(opts))
-    opts = opts + (0,) * (stages.N_OPTIONS - len(opts))
+    opts = opts + (0,) * (blocks.N_OPTIONS - len(opts))
     st0 = np.ascontiguousarray(controller.initial_state(n_runs) if gains is None else
                                controller.initial_state_from_gains(G), dtype=np.float64)
     # the paper's PUMA starts at rest at q = 0 (spec §3); an arm at rest where the
@@ -222,10 +222,10 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
                 int(sens_mode), sens_step, sens_par, int(delay), TAUC, fr)
 
     if engine_name in ("fast", "fused"):
-        width = stages.block_width(n_runs) if lanes is None else lanes
-        if width not in stages.WIDTHS:
+        width = blocks.block_width(n_runs) if lanes is None else lanes
+        if width not in blocks.WIDTHS:
             raise ParameterError("lanes", "must be one of " + ", ".join(
-                str(w) for w in stages.WIDTHS) + " (runs per block of the compiled "
+                str(w) for w in blocks.WIDTHS) + " (runs per block of the compiled "
                 "engine)", lanes)
         # metrics accumulated in the loop; only what is asked for is recorded
         rec = record_every if trajectory_wanted else 0
@@ -240,7 +240,7 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
 
         kernels.run_fast(type(controller).law_n, (nom_mdh, opts, G, ph)
                             + common(0, n_runs, rec, out, True), margs,
-                            stages.chunks_for(n_runs, threads, keep_tau, M.TAU_CHUNK, width),
+                            blocks.chunks_for(n_runs, threads, keep_tau, M.TAU_CHUNK, width),
                             keep_tau=keep_tau, threads=threads, lanes=width,
                             name=f"{type(controller).__qualname__}.law_n",
                             # a shipped law declares it; a user law is probed

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numba
 from numba.extending import register_jitable
 
-from . import stages
+from . import blocks
 from ..controllers import buffer
 from ..arms._rbd import NW
 from ..controllers import interface as li
@@ -200,7 +200,7 @@ def _jit(law_n):
     try:
         return law_n if hasattr(law_n, "py_func") else register_jitable(law_n)
     except Exception as err:  # pragma: no cover - register_jitable rarely fails itself
-        raise stages.NotCompiledError(f"law {law_n!r}: {err}") from None
+        raise blocks.NotCompiledError(f"law {law_n!r}: {err}") from None
 
 
 def law_unit(law_n, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, n_g: int,
@@ -222,7 +222,7 @@ def law_unit(law_n, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, n_g
         unit = _build_cfunc(fn, buffer.LAW_SIG, folder, f"{name or 'the law'} for {n} joints")
     except COMPILE_ERRORS as err:
         first = str(err).strip().splitlines()[0][:200]
-        raise stages.NotCompiledError(
+        raise blocks.NotCompiledError(
             f"{name or 'the law'} could not be compiled by numba ({first}); engine "
             '"reference" (--engine reference) runs any Python law') from None
     _units[key] = unit
@@ -240,7 +240,7 @@ def kernel_for(law_n, shape: tuple, layouts: tuple = ((), ())) -> tuple:
     could otherwise call each other's law.  Returns ``(dispatcher, folder or None)``."""
     from .compiled import _make_core_loop
     if len(shape) == 11:                      # no width given: the default block
-        shape = tuple(shape) + (stages.LANES,)
+        shape = tuple(shape) + (blocks.LANES,)
     key = (law_n, tuple(shape), layouts)
     if key in _kernels:
         return _kernels[key]

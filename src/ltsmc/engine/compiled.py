@@ -28,6 +28,8 @@ import numpy as np
 from numba.extending import register_jitable
 
 from . import stages
+from . import blocks
+from . import numpy_loop
 from ..controllers import buffer
 from . import metrics_loop as ML
 from ..arms import _rbd as R
@@ -56,7 +58,7 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
                   delay, TAUC, fr) -> None:
     """Reference execution for an n-joint arm: Python over time, numpy over the batch.
 
-    The loop is :func:`ltsmc.engine.stages.reference_loop`; ``nm`` the nominal-model tuple
+    The loop is :func:`ltsmc.engine.numpy_loop.reference_loop`; ``nm`` the nominal-model tuple
     (:func:`nominal`, lanes = B), ``P (1 or B, n_params)`` the plant's arm parameters, ``mdh`` its DH convention; the actuator ``act_*`` (``stages.actuate``,
     ``act_mode`` 0: ideal) with the command recorded in ``TAUC (B, n_rec or 0, n)``; the
     sensor ``sens_*`` and ``delay`` (``stages.sense``, ``stages.delay_command``; mode 0 and
@@ -75,13 +77,13 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     def advance(q, qd, u):
         _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (slice(None),), fr, pf)
 
-    stages.reference_loop(law, o, G, nm, n, R_, RD, RDD, noise, meas, ratio, dt, rec_every,
-                          q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, advance,
-                          (act_mode, act_lim, act_step, act_alpha, act_vmax), TAUC,
-                          (sens_mode, sens_step, sens_par, delay))
+    numpy_loop.reference_loop(law, o, G, nm, n, R_, RD, RDD, noise, meas, ratio, dt,
+                              rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
+                              advance, (act_mode, act_lim, act_step, act_alpha, act_vmax),
+                              TAUC, (sens_mode, sens_step, sens_par, delay))
 
 
-LANES = stages.LANES   # runs per block of the arm kernel (lanes of the block buffer)
+LANES = blocks.LANES   # runs per block of the arm kernel (lanes of the block buffer)
 
 
 def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numba
 
-from . import stages
+from . import blocks
 from . import metrics_loop as ML
 from ..util.kernelcache import (LLVM_OPTIONS_LOCK, cache_base, compile_lock, kernel_cache,
                            source_digest)
@@ -40,11 +40,11 @@ def _digest() -> str:
 # kernel took 164 s to compile.  Measured on puma560-6 (SMC, one thread, per run-step):
 # 3.1 us and 22 s of compile with numba's unrolling, 2.6 us and 37 s with these; on
 # planar-2 both compile in 19 s.
-_LLVM_OPTIONS = stages._LLVM_OPTIONS + ("-unroll-full-max-count=7",
+_LLVM_OPTIONS = blocks._LLVM_OPTIONS + ("-unroll-full-max-count=7",
                                         "-unroll-threshold=20000")
 
 
-_LLVM_DEFAULTS = stages._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
+_LLVM_DEFAULTS = blocks._LLVM_DEFAULTS + ("-unroll-full-max-count=4294967295",
                                           "-unroll-threshold=300")
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from . import stages
+from . import blocks
 from . import metrics_loop as ML
 from .compiling import (_LLVM_OPTIONS, COMPILE_ERRORS, COMPILED,  # noqa: F401
                          _announce, _compile, _digest, _unit_folder)
@@ -93,7 +93,7 @@ def _join(child, folder: str, what: str) -> None:
 
 def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, int]],
              keep_tau: bool = False, threads: int = 1, name: str = "", tanh: bool = True,
-             on_done=None, layouts: tuple = ((), ()), lanes: int = stages.LANES,
+             on_done=None, layouts: tuple = ((), ()), lanes: int = blocks.LANES,
              fused: bool = False) -> None:
     """Compiled execution of the n-joint law ``law_n``: ``args`` as :func:`run_reference`
     after ``law`` (with ``ph`` the nominal arm parameters instead of ``nm``, and the
@@ -106,7 +106,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     same bits.
 
     ``chunks`` are ``(lo, hi)`` run ranges covering the batch, simulated on ``threads``
-    threads (``stages.run_chunks``); with ``keep_tau`` each chunk keeps its full-rate
+    threads (``blocks.run_chunks``); with ``keep_tau`` each chunk keeps its full-rate
     applied torque in a buffer ``(n_samples, n, hi - lo)`` that lives while
     ``on_done(lo, hi, buffer)`` runs (the spectra).  ``tanh``: whether the law's options
     may reach ``tanh`` (a libm call, which keeps the law's lane loop scalar); ``name``
@@ -168,7 +168,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
         _compile(kernel, folder, sig, what=what)
     except COMPILE_ERRORS as err:
         first = str(err).strip().splitlines()[0][:200]
-        raise stages.NotCompiledError(
+        raise blocks.NotCompiledError(
             f"{name or 'the law'} could not be compiled by numba ({first}); engine "
             '"reference" (--engine reference) runs any Python law') from None
 
@@ -179,4 +179,4 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
             on_done(lo, hi, tauf)
 
     if chunks:
-        stages.run_chunks(one, chunks, threads)
+        blocks.run_chunks(one, chunks, threads)

@@ -147,7 +147,7 @@ def parse_study(data: dict[str, Any], base_dir: Path | None = None) -> Study:
     seed = positive_int("seed", data.get("seed", base_sc.simulation.seed), minimum=0)
     # a task runs its chunk in the engine's blocks of LANES (64) runs, and a block costs the
     # same however few of its lanes hold runs: a chunk of 25 paid for 64 (docs/engine.md)
-    from ..engine.stages import LANES
+    from ..engine.blocks import LANES
     chunk = positive_int("chunk", data.get("chunk", LANES))
     sets = data.get("set", {})
     if not isinstance(sets, dict):

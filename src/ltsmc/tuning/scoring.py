@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 
-from ..engine.stages import LANES
+from ..engine.blocks import LANES
 from ..results.metrics import METRIC_FIELDS, StepMetrics
 from ..engine.run import simulate_metrics
 from .spec import Tuning
