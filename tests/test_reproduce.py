@@ -188,7 +188,7 @@ def test_the_realistic_tuning_section_holds_its_own_numbers(quick):
     from ltsmc.paper.report_real import FIRST_RUN, tuned_dir
     from ltsmc.scenarios.scenario import load_scenario
     md = (quick / "report.md").read_text()
-    assert "## Tuned fairly under realistic drives and sensing (paper-fair redone)" in md
+    assert "## Tuned fairly under drive limits and quantised, delayed sensing (paper-fair redone)" in md
     assert "**The tuned laws under perturbations that bite.**" in md
     info = _json.loads((tuned_dir("paper-fair-real") / "tuning.json").read_text())
     st = info["weights"]["tv_per_s-0.0001"]["smc-sat"]

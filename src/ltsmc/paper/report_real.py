@@ -1,6 +1,6 @@
 """The report's section on paper-fair redone (``ltsmc tune paper-fair-real`` and
-``paper-fair-real-quintic``): the six laws tuned under realistic drives and sensing, with
-K_D in the SMC spaces, three restarts and the chattering weight swept, for the paper's
+``paper-fair-real-quintic``): the six laws tuned under drive limits and quantised,
+delayed sensing, with K_D in the SMC spaces, three restarts and the chattering weight swept, for the paper's
 step and for a move within the joints' ranges.
 
 The tunings ship in ``ltsmc/paper/tuned/<tuning>/`` (``python -m ltsmc.tuning.ship``:
@@ -131,9 +131,9 @@ def _mean_sum(m: StepMetrics, name: str) -> float:
 
 
 def real_section(doc: Document, runs: RealRuns, figures_dir: Path | None) -> None:
-    """Section: paper-fair redone under realistic drives and sensing."""
+    """Section: paper-fair redone under drive limits and quantised, delayed sensing."""
     from ..studies.analysis import describe, paired
-    doc.h2("Tuned fairly under realistic drives and sensing (paper-fair redone)")
+    doc.h2("Tuned fairly under drive limits and quantised, delayed sensing (paper-fair redone)")
     any_info = next(iter(runs.info.values()))
     first = next(iter(any_info["weights"].values()))
     some_law = next(iter(first.values()))

@@ -39,7 +39,7 @@ def robustness_section(doc: Document, robust: dict[tuple[str, str], StepMetrics]
           f"{c_l.K_alpha:g}), weak gains, under which neither law degrades much; the "
           "tuned laws are run under perturbations that bite (inertias ± 30 %, the rated "
           "payload, another AKB constant set in the controller's model) in the section "
-          "'Tuned fairly under realistic drives and sensing'.")
+          "'Tuned fairly under drive limits and quantised, delayed sensing'.")
     rows = []
     for cond in conds:
         a, b = robust[(cond, "SMC")], robust[(cond, "LTSMC")]

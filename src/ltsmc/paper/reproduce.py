@@ -179,8 +179,8 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     t_r = time.perf_counter()
     real = run_real(quick, QUICK_DURATION)
     if real is not None:
-        _say(progress, f"tuned laws under realistic drives and sensing: evaluated in "
-                       f"{time.perf_counter() - t_r:.1f} s")
+        _say(progress, "tuned laws under drive limits and quantised, delayed sensing: "
+                       f"evaluated in {time.perf_counter() - t_r:.1f} s")
     beside.join()
     if "error" in got:
         raise got["error"]

@@ -129,6 +129,20 @@ def _g(v: float, digits: int = 4) -> str:
     return "—" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
 
 
+def _across(js: dict, doc, out: Path) -> dict | None:
+    """The section "Across the problems" (:mod:`ltsmc.tuning.inference`) when there are
+    two problems or more with three laws in common; its statistics, or None."""
+    from . import inference
+    try:
+        res = inference.across_problems(js)
+    except ValueError:
+        return None
+    fig = inference.cd_figure(res, out / "critical-difference.png")
+    doc.h2("Across the problems (Friedman, Nemenyi)")
+    inference.add_section(res, doc, fig)
+    return res
+
+
 def _write(name: str, tunings: dict, reps: dict, boards: dict, out: Path, wall: float
            ) -> None:
     from ..util.document import Document
@@ -181,10 +195,12 @@ def _write(name: str, tunings: dict, reps: dict, boards: dict, out: Path, wall: 
                 shutil.copyfile(src, dst)
             doc.image(dst, dst.name, f"{tname}: ITAE against torque TV of every feasible "
                       "candidate, and each law's non-dominated front")
+    across = _across(js, doc, out)
     atomic_write_text(out / "benchmark.md", doc.markdown())
     atomic_write_text(out / "benchmark.html", doc.html())
     atomic_write_text(out / "benchmark.json", json.dumps(
-        {"name": name, "wall_s": wall, "tunings": js}, indent=1, default=float))
+        {"name": name, "wall_s": wall, "tunings": js,
+         **({"across": across} if across else {})}, indent=1, default=float))
     if flat:
         buf = io.StringIO()
         keys = list(dict.fromkeys(k for row in flat for k in row))
