@@ -68,24 +68,45 @@ def test_written_files_have_the_mode_open_gives_not_0600(tmp_path):
     assert (tmp_path / "report.html").stat().st_mode & 0o777 == 0o666 & ~mask
 
 
-def test_the_kernel_key_covers_every_module_of_kernel_code():
-    """The kernels' cache key hashes the modules whose text names register_jitable or
-    njit (util.kernelcache.source_digest): the loops, the laws, the models, the metrics and
-    the sensor and drive stages must all be among them, or an edit of one would load a
-    stale kernel."""
+def test_the_kernel_key_covers_every_module_of_kernel_code(tmp_path):
+    """The kernels' cache key (``util.kernelcache.source_digest``) must change when any
+    module holding compiled code changes, or an edit of it would load a stale kernel: for
+    every module of the package that compiles a function (a decorator or call of
+    register_jitable, njit, cfunc, overload or intrinsic, found in its syntax tree), an
+    edit of a copy of the package changes the copy's key; an edit of a module without
+    compiled code (the broken variant of the rule would hash everything) does not."""
+    import ast
+    import shutil
     from pathlib import Path
 
     import ltsmc
+    from ltsmc.util.kernelcache import source_digest
+    WORDS = {"register_jitable", "njit", "cfunc", "overload", "intrinsic"}
     root = Path(ltsmc.__file__).resolve().parent
-    covered = {f.relative_to(root).as_posix() for f in root.rglob("*.py")
-               if b"register_jitable" in f.read_bytes() or b"njit" in f.read_bytes()}
-    for f in ("engine/stages.py", "engine/compiled.py", "engine/build.py",
-              "controllers/buffer.py", "engine/providers.py", "engine/metrics_loop.py",
-              "results/metric_registry.py", "arms/_rbd.py", "arms/_kinematics.py",
-              "util/trig.py",
-              "models/_puma560_formulas.py", "controllers/smc.py", "controllers/ltsmc.py",
-              "controllers/interface.py", "controllers/_sliding.py"):
-        assert f in covered, f
+    copy = tmp_path / "ltsmc"
+    shutil.copytree(root, copy, ignore=shutil.ignore_patterns("__pycache__"))
+
+    def compiles(path):
+        for node in ast.walk(ast.parse(path.read_text())):
+            f = node.func if isinstance(node, ast.Call) else node
+            name = getattr(f, "attr", getattr(f, "id", None))
+            if name in WORDS and isinstance(node, (ast.Call, ast.Name, ast.Attribute)):
+                return True
+        return False
+    kernel_modules = [p for p in sorted(copy.rglob("*.py")) if compiles(p)
+                      and p.relative_to(copy).as_posix() != "util/kernelcache.py"]
+    assert len(kernel_modules) >= 20           # the laws, the models, the engine, ...
+    base = source_digest(root=copy)
+    assert base == source_digest()             # the copy is the package
+    for p in kernel_modules:
+        text = p.read_text()
+        p.write_text(text + "\n# edited\n")
+        assert source_digest(root=copy) != base, p.relative_to(copy)
+        p.write_text(text)
+    plain = copy / "plant" / "sensors.py"      # a description, no compiled code
+    assert not compiles(plain)
+    plain.write_text(plain.read_text() + "\n# edited\n")
+    assert source_digest(root=copy) == base
 
 
 def test_the_command_line_shows_a_warning_as_one_line_naming_the_scenario(tmp_path):

@@ -50,3 +50,18 @@ def test_the_package_root_holds_folders_only_and_no_module_is_long():
         if lines > 400:
             long.append((m.name, lines))
     assert not long
+
+
+def test_no_package_exports_a_name_one_of_its_modules_has():
+    """A package attribute named like one of its submodules is shadowed by the submodule
+    once something imports it (``ltsmc.simulate`` was both, and needed a hack): no
+    package's exported names (``__all__``) may be the name of one of its modules, unless
+    the name is that module."""
+    import types
+    clash = []
+    for m in [ltsmc, *(importlib.import_module(p.name) for p in
+                       pkgutil.walk_packages(ltsmc.__path__, "ltsmc.") if p.ispkg)]:
+        subs = {s.name for s in pkgutil.iter_modules(m.__path__)}
+        clash += [f"{m.__name__}.{n}" for n in getattr(m, "__all__", ())
+                  if n in subs and not isinstance(getattr(m, n), types.ModuleType)]
+    assert not clash

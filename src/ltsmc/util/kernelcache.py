@@ -30,26 +30,33 @@ LLVM_OPTIONS_LOCK = threading.RLock()
 _CACHE_DIR_LOCK = threading.RLock()
 
 
-def source_digest(*extra: bytes) -> str:
+#: a module whose text names one of these holds compiled code (or compiles it): its source
+#: is part of the kernels' key (engine/compiling.py builds the cfuncs and names only
+#: ``cfunc``: it was left out of the key until a test edited it)
+_KERNEL_WORDS = (b"register_jitable", b"njit", b"cfunc", b"overload", b"intrinsic")
+
+
+def source_digest(*extra: bytes, root=None) -> str:
     """16 hex digits of a hash of numba's version, ``extra`` (compile options) and the
     source of every ltsmc module that holds compiled code (its text names
-    ``register_jitable`` or ``njit``): a kernel inlines helpers from many modules, and
+    ``register_jitable``, ``njit``, ``cfunc``, ``overload`` or ``intrinsic``): a kernel inlines helpers from many modules, and
     numba's own cache checks only the kernel's file.  Found by scanning, so a new module
     of kernel code cannot be left out of the key by a list that forgot it.  This module
-    names the two words only to scan for them and holds no compiled code, so it is left
-    out (an edit of its folder handling recompiled every kernel)."""
+    names the words only to scan for them and holds no compiled code, so it is left
+    out (an edit of its folder handling recompiled every kernel).  ``root``: another copy
+    of the package to hash (the tests'; default this one)."""
     import hashlib
     from pathlib import Path
-    root = Path(__file__).resolve().parents[1]     # the package, ltsmc/
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
     h = hashlib.sha1(numba.__version__.encode())
     for e in extra:
         h.update(e)
-    here = Path(__file__).resolve()
+    here = (root / "util" / "kernelcache.py").resolve()
     for f in sorted(root.rglob("*.py")):
         if f.resolve() == here:
             continue
         text = f.read_bytes()
-        if b"register_jitable" in text or b"njit" in text:
+        if any(w in text for w in _KERNEL_WORDS):
             h.update(f.relative_to(root).as_posix().encode())
             h.update(text)
     return h.hexdigest()[:16]
