@@ -40,7 +40,7 @@ def _probe_law(c, g, m, d, lanes):
 def _sense_series(sen: Sensor, q: np.ndarray, qd: np.ndarray, dt: float, noise=None,
                   acceleration: bool = False):
     """Feed one joint's q[k], qd[k] (plus the position noise ``noise[k]``) through
-    ``engine.sense``; return the measured series (and the measured acceleration's, with
+    ``engine.stages.sense``; return the measured series (and the measured acceleration's, with
     ``acceleration``)."""
     mode, step, par, _ = sen.arrays(dt)
     n = sen.joints

@@ -157,7 +157,7 @@ def simulate(
         same to the bit (for ``ltsmc explore``, whose table does not show it).
     lanes
         Runs per block of the fast engine: 8, 16, 32 or 64 (default
-        ``engine.block_width``: 16 for a batch of at most 32 runs, else 64). A block
+        ``engine.blocks.block_width``: 16 for a batch of at most 32 runs, else 64). A block
         computes all its lanes however few runs it holds, on one thread: a small batch is
         quicker in narrow blocks (32 runs in 16-lane blocks use both cores), a large one
         in wide ones; each width is a core of its own (compiled once). Results do not
