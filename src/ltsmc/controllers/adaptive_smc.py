@@ -20,7 +20,6 @@ from . import _sliding as sl
 from . import interface as li
 from .base import Controller
 
-_LAM, _GAM, _PHI, _K0, _KMAX = 0, 1, 2, 3, 4      # blocks of n per-joint values
 
 
 @register_jitable(**sl.JIT)
@@ -107,10 +106,10 @@ class AdaptiveSMC(Controller):
         return np.tile(np.asarray(self.K0), (batch, 1))
 
     def initial_state_from_gains(self, gains: np.ndarray) -> np.ndarray:
-        """Each run's adaptive gain starts at its own ``K0`` (block 3 of the layout)."""
-        n = self.n
-        return np.ascontiguousarray(np.asarray(gains)[:, _K0 * n:(_K0 + 1) * n],
-                                    dtype=np.float64)
+        """Each run's adaptive gain starts at its own ``K0`` (its place in the gains
+        vector, :meth:`gains_layout`)."""
+        off, width = self.gains_layout()["K0"]
+        return np.ascontiguousarray(np.asarray(gains)[:, off:off + width], dtype=np.float64)
 
     def options(self) -> tuple[int, ...]:
         return (li.ANTI_WINDUP[self.anti_windup],)

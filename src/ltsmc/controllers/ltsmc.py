@@ -35,9 +35,7 @@ from . import _sliding as sl
 from . import interface as li
 from .base import ArmOption, Controller
 
-# gains: blocks of n per-joint values (lam, K, K_D, phi), then K_alpha, alpha_lo, alpha_hi,
-# then n step sizes; offsets below are in units of n plus a constant
-_LAM, _K, _KD, _PHI = 0, 1, 2, 3
+# the options tuple's layout (the gains are named: ``gains`` below)
 _SW, _UNITS, _LAW, _INTEG, _ON = 0, 1, 2, 3, 4
 ALPHA_LAWS = {"abs-clip": 0, "clip": 1, "normalized": 2, "tanh": 3, "unbounded": 4}
 ALPHA_ON = {"surface": 0, "boundary-layer": 1}

@@ -30,8 +30,7 @@ from . import _sliding as sl
 from . import interface as li
 from .base import Controller
 
-# layout of the gains vector (blocks of n per-joint values) and of the options tuple
-_LAM, _K, _KD, _PHI = 0, 1, 2, 3
+# layout of the options tuple (the gains are named: ``gains`` below)
 _SW, _SURF, _UNITS, _INTEG = 0, 1, 2, 3
 SURFACES = {"pd": 0, "pid": 1}
 

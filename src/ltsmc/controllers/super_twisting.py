@@ -45,7 +45,6 @@ from . import _sliding as sl
 from . import interface as li
 from .base import Controller
 
-_LAM, _K1, _K2 = 0, 1, 2      # blocks of n per-joint values
 #: the anti-windup rules of this law: the shared ones and Levant's bounded-control clause
 ANTI_WINDUP = {**li.ANTI_WINDUP, "levant": 2}
 LEVANT = ANTI_WINDUP["levant"]
