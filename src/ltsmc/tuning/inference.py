@@ -11,7 +11,7 @@ their least bad candidate's (1 = best, ties share the mean rank); then
 * Nemenyi's critical difference: two laws differ when their mean ranks differ by at
   least ``CD = q_α sqrt(k (k + 1) / (6 N))``, ``q_α`` the studentized range's upper α
   point for k groups and infinite degrees of freedom over sqrt 2 (Demšar's Table 5);
-* Spearman's ρ between every two problems' objectives.
+* Spearman's ρ between every two problems' rankings.
 
 Written with scipy.stats (already a dependency) rather than scikit-posthocs or autorank,
 which would add pandas, statsmodels and seaborn to the install for three formulas; the
@@ -69,7 +69,7 @@ def across_problems(tunings: dict[str, Any], alpha: float = 0.05) -> dict[str, A
     rho = np.eye(n)
     for a in range(n):
         for b in range(a + 1, n):
-            rho[a, b] = rho[b, a] = float(spearmanr(X[a], X[b])[0])
+            rho[a, b] = rho[b, a] = float(spearmanr(R[a], R[b])[0])
     order = np.argsort(mean, kind="stable")
     gaps = np.abs(mean[:, None] - mean[None, :])
     return {"problems": problems, "laws": laws, "objective": X.tolist(),
@@ -151,7 +151,7 @@ def add_section(res: dict[str, Any], doc, figure: Path | None = None) -> None:
     doc.table(["law", "mean rank", *res["problems"]],
               [[res["laws"][i], f"{res['mean_rank'][i]:.2f}",
                 *(f"{res['ranks'][p][i]:g}" for p in range(n))] for i in res["order"]])
-    doc.p("Spearman's ρ between the problems' objectives:")
+    doc.p("Spearman's ρ between the problems' rankings:")
     doc.table(["", *(str(j + 1) for j in range(n))],
               [[f"{a + 1} {p}", *("—" if a == b else f"{res['spearman'][a][b]:.2f}"
                                   for b in range(n))] for a, p in enumerate(res["problems"])])
