@@ -11,8 +11,8 @@ from ltsmc.util.validation import ParameterError
 from ltsmc.plant.actuators import PUMA560_PEAK_TORQUE, Actuator
 from ltsmc.controllers import SMC
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise
-from ltsmc.results.metrics import metrics_from_samples
-from ltsmc.results.trajectory import Trajectory
+from ltsmc.records.metrics import metrics_from_samples
+from ltsmc.records.trajectory import Trajectory
 
 NOISE = BandLimitedWhiteNoise(rms=2.0)
 STRONG = SMC(K=(300.0, 300.0, 300.0))          # asks for more than the drives give

@@ -11,7 +11,7 @@ import pytest
 
 from ltsmc.cli import main
 from ltsmc.scenarios import load_scenario, parse_scenario, shipped_scenarios
-from ltsmc.results.trajectory import Trajectory
+from ltsmc.records.trajectory import Trajectory
 
 BAD = [
     ("[controller]\nphi = -0.1\n", "controller.phi: must be > 0 (got -0.1)"),
@@ -139,7 +139,7 @@ def test_record_metrics_mode_chunks_runs_and_matches_full_recording(tmp_path, ca
     assert not (tmp_path / "o" / "trajectory.npz").exists()
     recs = json.loads((tmp_path / "o" / "metrics.json").read_text())["records"]
     assert len(recs) == 70 * 3
-    from ltsmc.results.metrics import compute_metrics
+    from ltsmc.records.metrics import compute_metrics
     full = compute_metrics(parse_scenario(tomllib.loads(text.replace('"metrics"', '"full"'))).run())
     got = np.array([r["rms_full"] for r in recs]).reshape(70, 3)
     np.testing.assert_array_equal(got, full.rms_full)
@@ -280,7 +280,7 @@ def test_plot_compares_saved_runs(tmp_path, capsys):
 
 
 def test_plotting_functions_take_trajectories_or_labelled_pairs():
-    from ltsmc.results import plotting
+    from ltsmc.records import plotting
     from ltsmc import simulate
     from ltsmc.controllers import SMC
     tr = simulate(SMC(), duration=1.2, batch=2)

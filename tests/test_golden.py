@@ -36,7 +36,7 @@ def test_fast_engine_matches_pinned_trajectory_and_its_in_loop_metrics(name, mon
     its loop, equal the sample-based definitions (``metrics_from_samples``, disabled while
     the run is made, so the two sides cannot be the same computation).  One run serves
     both checks: every shipped scenario is a case (test below)."""
-    import ltsmc.results.metrics as M
+    import ltsmc.records.metrics as M
     from test_inloop_metrics import assert_metrics_equal
 
     def forbidden(*args, **kwargs):

@@ -61,7 +61,7 @@ def test_a_compile_is_announced_on_a_terminal_only_when_nothing_is_cached(tmp_pa
 
 
 def test_written_files_have_the_mode_open_gives_not_0600(tmp_path):
-    from ltsmc.results.trajectory import atomic_write_text
+    from ltsmc.records.trajectory import atomic_write_text
     atomic_write_text(tmp_path / "report.html", "<html></html>")
     mask = os.umask(0)
     os.umask(mask)

@@ -14,7 +14,7 @@ from ltsmc import simulate
 from ltsmc.controllers import SMC, LTSMC, AdaptiveSMC, ComputedTorque, SuperTwisting
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise
 from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
-from ltsmc.results.metrics import METRIC_FIELDS, metrics_from_samples
+from ltsmc.records.metrics import METRIC_FIELDS, metrics_from_samples
 from ltsmc.models import Puma560, Puma560Constants
 from ltsmc.plant.references import Quintic, Sine, Step
 from ltsmc.engine.run import SimulationError, simulate_metrics
@@ -150,7 +150,7 @@ _NEW_METRIC = '''
 import json, sys
 import numpy as np
 from numba.extending import register_jitable
-import ltsmc.results.metric_registry as MR
+import ltsmc.records.metric_registry as MR
 
 
 @register_jitable(error_model="numpy")
@@ -166,7 +166,7 @@ from ltsmc import arms
 
 from ltsmc import simulate
 from ltsmc.controllers import ComputedTorque
-from ltsmc.results.metrics import METRIC_UNITS, metrics_from_samples
+from ltsmc.records.metrics import METRIC_UNITS, metrics_from_samples
 from ltsmc.plant.references import Step
 kw = dict(reference=Step(final=(1.0, 0.5), time=0.2, joints=2), duration=1.0, batch=2)
 ctrl = ComputedTorque(model=arms.load("planar-2"))

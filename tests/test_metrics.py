@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ltsmc.controllers import ComputedTorque, SMC
-from ltsmc.results.metrics import (compute_metrics, high_frequency_power, overshoot_pct, rise_time,
+from ltsmc.records.metrics import (compute_metrics, high_frequency_power, overshoot_pct, rise_time,
                            settling_time, sign_change_rate, total_variation_rate)
 from ltsmc.engine.run import simulate
 
@@ -120,7 +120,7 @@ def test_batched_spectra_equal_the_per_run_periodogram_on_an_arm():
     from ltsmc import simulate
     from ltsmc.controllers import SMC
     from ltsmc.plant.disturbances import BandLimitedWhiteNoise
-    from ltsmc.results.metrics import METRIC_FIELDS, metrics_from_samples
+    from ltsmc.records.metrics import METRIC_FIELDS, metrics_from_samples
     from ltsmc.plant.references import Step
     arm = arms.load("planar-2")
     tr = simulate(SMC(model=arm, switching="sign"), reference=Step(final=(1.0, 0.5),
@@ -141,7 +141,7 @@ def test_the_boundary_layer_is_each_law_s_own_declaration_not_a_name_in_metrics(
     for AdaptiveSMC; the simulator records it in the trajectory's info, where the
     metrics read it (they know no controller)."""
     from ltsmc.controllers import SMC, AdaptiveSMC
-    from ltsmc.results.metrics import _phi_rows, boundary_layer_rows
+    from ltsmc.records.metrics import _phi_rows, boundary_layer_rows
     for c, want in ((SMC(switching="sat", phi=0.2), (0.2,) * 3),
                     (SMC(switching="sign"), None), (AdaptiveSMC(phi=0.3), (0.3,) * 3)):
         info = simulate(c, duration=0.01, engine_name="reference").info

@@ -12,7 +12,7 @@ from ltsmc.paper.physics import (JOINT_RANGE_DEG, bang_bang, constant_accelerati
                                        sign_offset_bound, switching_acceleration_bound,
                                        time_optimal_rise)
 from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
-from ltsmc.results.metrics import rise_time
+from ltsmc.records.metrics import rise_time
 from ltsmc.models import Puma560, Puma560Constants
 
 
@@ -107,7 +107,7 @@ def test_time_optimal_switch_stops_the_joint_exactly_at_the_target():
     """With gravity: the switch (from the work-energy balance) is the root of 'where the
     joint stops' found by bisection on an independent integration, the joint stops at the
     target (or at +5 %), and the 10-90 % rise measured on that sampled trajectory with
-    ltsmc.results.metrics.rise_time is the bound's."""
+    ltsmc.records.metrics.rise_time is the bound's."""
     from scipy.optimize import brentq
     model = Puma560()
     for j in (1, 2):                                      # the joints with gravity

@@ -160,7 +160,7 @@ def test_each_robot_runs_smc_and_computed_torque_from_a_scenario_and_is_drawn(ro
     is checked above, the compiled engine on other arms), both laws track a small step;
     ``ltsmc arm show`` draws the chain."""
     from ltsmc.cli import main
-    from ltsmc.results.trajectory import Trajectory
+    from ltsmc.records.trajectory import Trajectory
     name, rel, base, tip, n = robot
     arm = arms.Arm(_read(_robots_dir() / rel, base, tip))
     lo, hi = arm.qlim[:, 0], arm.qlim[:, 1]

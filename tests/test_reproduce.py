@@ -62,7 +62,7 @@ def test_reproduce_quick_writes_every_output(quick):
     assert set(CSV_FIELDS) <= set(doc["records"][0])
     with open(out / "metrics.csv") as fh:
         rows = list(csv.DictReader(fh))
-    from ltsmc.results.metrics import csv_header
+    from ltsmc.records.metrics import csv_header
     assert rows and set(rows[0]) == {csv_header(f) for f in CSV_FIELDS}
     assert "rise_time [s]" in rows[0] and doc["units"]["tv_per_s"] == "N m/s"
     assert {r["scenario"] for r in rows} >= {"paper-smc", "paper-ltsmc", "paper-smc-noise",
@@ -145,8 +145,8 @@ def test_the_tables_hold_the_runs_own_numbers(quick):
     scenario's value with the verdict of the documented rule: the report's numbers are
     the runs' own, not copied or rounded on the way."""
     from ltsmc.paper.claims import CLAIMS, _verdict
-    from ltsmc.results.metrics import METRIC_UNITS, metrics_from_samples
-    from ltsmc.results.trajectory import Trajectory
+    from ltsmc.records.metrics import METRIC_UNITS, metrics_from_samples
+    from ltsmc.records.trajectory import Trajectory
     with open(quick / "metrics.csv") as fh:
         rows = list(csv.DictReader(fh))
     table = {(r["scenario"], int(r["joint"])): r for r in rows}

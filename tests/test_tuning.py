@@ -320,7 +320,7 @@ def test_the_candidates_summaries_are_the_means_over_their_seeds():
     import warnings
     from types import SimpleNamespace
 
-    from ltsmc.results.metrics import METRIC_FIELDS
+    from ltsmc.records.metrics import METRIC_FIELDS
     from ltsmc.tuning.scoring import _score
     rng = np.random.default_rng(0)
     pop, seeds, n = 5, 3, 4
@@ -352,7 +352,7 @@ def test_a_batch_of_candidates_equals_each_candidate_alone(law, arm_name):
     from ltsmc import arms, simulate_metrics
     from ltsmc.plant.disturbances import BandLimitedWhiteNoise
     from ltsmc.scenarios.scenario import CONTROLLERS
-    from ltsmc.results.metrics import METRIC_FIELDS
+    from ltsmc.records.metrics import METRIC_FIELDS
     from ltsmc.plant.references import Step
     cls = CONTROLLERS[law]
     if arm_name == "puma560":

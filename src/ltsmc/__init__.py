@@ -19,7 +19,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 _LAZY = {
     "Puma560": ".models", "Puma560Constants": ".models",
     "simulate": ".engine.run", "simulate_metrics": ".engine.run",
-    "SimulationError": ".engine.run", "Trajectory": ".results.trajectory",
+    "SimulationError": ".engine.run", "Trajectory": ".records.trajectory",
     "ParameterError": ".util.validation",
 }
 
@@ -44,8 +44,8 @@ MOVED = {f"{__name__}.{old}": f"{__name__}.{new}" for old, new in {
     "references": "plant.references", "disturbances": "plant.disturbances",
     "uncertainty": "plant.uncertainty", "friction": "plant.friction",
     "actuators": "plant.actuators", "sensors": "plant.sensors",
-    "trajectory": "results.trajectory", "metrics": "results.metrics",
-    "plotting": "results.plotting", "experiments": "scenarios",
+    "trajectory": "records.trajectory", "metrics": "records.metrics",
+    "plotting": "records.plotting", "experiments": "scenarios",
     "experiments.scenario": "scenarios.scenario"}.items()}
 
 

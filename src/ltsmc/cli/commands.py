@@ -69,7 +69,7 @@ def default_out(path: Path, name: str) -> Path:
 def cmd_plot(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..results.trajectory import Trajectory
+    from ..records.trajectory import Trajectory
     runs = []
     for d in args.dirs:
         f = Path(d) / "trajectory.npz" if Path(d).is_dir() else Path(d)
@@ -81,7 +81,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         except (OSError, ValueError, KeyError) as err:
             raise ParameterError("plot", f"cannot read {f}: {err}", show_value=False) from None
         runs.append((str(tr.info.get("scenario_name") or Path(d).name), tr))
-    from ..results import plotting
+    from ..records import plotting
     try:
         fig = plotting.compare_figure(runs, quantity=args.quantity, title=args.title)
     except ValueError as err:
@@ -105,7 +105,7 @@ def _shipped_files() -> dict[str, Any]:
 
 def cmd_arm(args: argparse.Namespace) -> int:
     from ..arms import Arm, load
-    from ..results.arm_figures import chain_figure, chain_table
+    from ..records.arm_figures import chain_figure, chain_table
     lock = {}
     for item in args.lock or []:
         name, sep, value = item.partition("=")

@@ -6,7 +6,7 @@ The plant is a generic n-joint arm (``ltsmc.arms``: RNEA, CRBA) or the paper's P
 reference loop (:mod:`ltsmc.engine.compiled`).  The fast engine accumulates the metrics in
 its loop (:mod:`ltsmc.engine.metrics_loop`) and records only what is asked for; the reference
 engine records every sample and computes the metrics from them
-(:func:`ltsmc.results.metrics.metrics_from_samples`, the oracle).
+(:func:`ltsmc.records.metrics.metrics_from_samples`, the oracle).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from . import kernels
 from ..util.validation import ParameterError
 from ..arms import Arm
 from ..plant.references import Step, check_reference, for_joints
-from ..results.trajectory import Trajectory
+from ..records.trajectory import Trajectory
 from ..plant.uncertainty import NoUncertainty
 
 __all__ = ["arm_of", "run_batch", "METRICS_CHUNK"]
@@ -78,7 +78,7 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
     (:class:`ltsmc.plant.sensors.Sensor`; default: exact, immediate).
     Without ``trajectory_wanted``: ``(None, (metrics, fail))``, the runs simulated in
     chunks of :data:`METRICS_CHUNK` so that memory stays bounded."""
-    from ..results import metrics as M
+    from ..records import metrics as M
     from . import metrics_loop as ML
     from ..controllers import interface as li
     from .inputs import (_actuator_info, _friction_vector, checked_actuator,

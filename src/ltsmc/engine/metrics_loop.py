@@ -2,14 +2,14 @@
 
 The arm kernel (:mod:`ltsmc.engine.compiled`) updates, at every sample of every run and joint,
 each metric's own accumulators (:func:`accumulate`, generated from the ``update`` of every
-metric of :data:`ltsmc.results.metric_registry.METRICS`) instead of recording the full-rate
+metric of :data:`ltsmc.records.metric_registry.METRICS`) instead of recording the full-rate
 trajectory: sums, maxima, the indices and values around the step's crossings.
-:func:`metrics_from_accumulators` turns them into :class:`ltsmc.results.metrics.StepMetrics` with
+:func:`metrics_from_accumulators` turns them into :class:`ltsmc.records.metrics.StepMetrics` with
 each metric's ``finish``: the same definitions and floating-point formulas as its
-``samples`` (:func:`ltsmc.results.metrics.metrics_from_samples`, the oracle; they differ only in
+``samples`` (:func:`ltsmc.records.metrics.metrics_from_samples`, the oracle; they differ only in
 summation order, tested to 1e-9 relative on every law and every shipped arm).  Only the
 spectral ``hf_power`` needs the torque history, which the kernel keeps per chunk of runs
-(:func:`ltsmc.results.metrics.hf_power_rows`).
+(:func:`ltsmc.records.metrics.hf_power_rows`).
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ import numpy as np
 from numba.extending import register_jitable
 from numpy.typing import NDArray
 
-from ..results.metric_registry import METRICS, Span
-from ..results.metrics import (LAST_WINDOW_S, METRIC_FIELDS, StepMetrics, boundary_layer_rows,
+from ..records.metric_registry import METRICS, Span
+from ..records.metrics import (LAST_WINDOW_S, METRIC_FIELDS, StepMetrics, boundary_layer_rows,
                       step_levels, with_failures)
 
 __all__ = ["MetricArgs", "metric_args", "accumulate", "reset_lanes", "store_lanes",

@@ -20,11 +20,11 @@ from ..plant.disturbances import Disturbance, MeasurementNoise
 from ..models import Puma560, Puma560Constants
 from ..plant.references import Reference
 from .inputs import QD_MAX, Q_MAX, failure_message
-from ..results.trajectory import Trajectory
+from ..records.trajectory import Trajectory
 from ..plant.uncertainty import Uncertainty
 
 if TYPE_CHECKING:
-    from ..results.metrics import StepMetrics
+    from ..records.metrics import StepMetrics
     from ..plant.friction import JointFriction
 
 __all__ = ["simulate", "simulate_metrics", "SimulationError"]

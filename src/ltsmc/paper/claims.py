@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..results.metrics import StepMetrics
+from ..records.metrics import StepMetrics
 
 __all__ = ["Claim", "CLAIMS", "ClaimRow", "evaluate_claims"]
 

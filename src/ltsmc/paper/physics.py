@@ -27,7 +27,7 @@ __all__ = ["coupled_layer_offsets", "sign_offset_bound", "bang_bang",
            "k_limited_rise",
            "JOINT_RANGE_DEG"]
 
-#: The 10-90 % rise-time levels (fractions of the step), as ltsmc.results.metrics.rise_time.
+#: The 10-90 % rise-time levels (fractions of the step), as ltsmc.records.metrics.rise_time.
 RISE_LEVELS = (0.1, 0.9)
 
 

@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..plant.actuators import PUMA560_PEAK_TORQUE
-from ..results.metrics import StepMetrics
-from ..results.trajectory import Trajectory
+from ..records.metrics import StepMetrics
+from ..records.trajectory import Trajectory
 from .claims import CLAIMS, ClaimRow
 from ..util.document import Document, fmt, fmt_joints as _j
 from ..scenarios.scenario import Scenario

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results.metrics import StepMetrics
+from ..records.metrics import StepMetrics
 from ..tuning.scoring import PENALTY
 from ..util.document import Document, fmt
 from ..scenarios.scenario import load_scenario
@@ -275,7 +275,7 @@ def _robust_table(doc, runs: RealRuns, describe, paired) -> None:
 
 
 def _front_figure(runs: RealRuns, path: Path) -> Path:
-    from ..results import plotting
+    from ..records import plotting
     plt = plotting.plt
     fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
     for row, t in zip(axes, REAL_TUNINGS):

@@ -11,8 +11,8 @@ import math
 import numpy as np
 
 from ..plant.actuators import PUMA560_PEAK_TORQUE, PUMA560_TORQUE_SOURCE
-from ..results.metrics import StepMetrics
-from ..results.trajectory import Trajectory
+from ..records.metrics import StepMetrics
+from ..records.trajectory import Trajectory
 from .claims import CLAIMS
 from ..util.document import fmt, fmt_joints as _j
 from ..scenarios.scenario import Scenario

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..results.metrics import StepMetrics
-from ..results.trajectory import Trajectory
+from ..records.metrics import StepMetrics
+from ..records.trajectory import Trajectory
 from ..util.document import Document, fmt, fmt_joints as _j
 from ..scenarios.scenario import Scenario
 
@@ -115,7 +115,7 @@ def robustness_section(doc: Document, robust: dict[tuple[str, str], StepMetrics]
 def continuous_section(doc: Document, cont: dict[str, dict], tr: dict[str, Trajectory]
                        ) -> None:
     """Section: the paper's runs in continuous time with RK45 (ode45's method)."""
-    from ..results.metrics import total_variation_rate
+    from ..records.metrics import total_variation_rate
     from .runs import CONTINUOUS_MAX_EVALS
     doc.h2("Continuous time, variable step: can the solver hide the chattering?")
     doc.p("A Simulink model of the paper would by default integrate with ode45 (Dormand–Prince "

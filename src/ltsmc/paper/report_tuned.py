@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..plant.actuators import PUMA560_PEAK_TORQUE, PUMA560_TORQUE_SOURCE
-from ..results.metrics import StepMetrics
+from ..records.metrics import StepMetrics
 from ..util.document import Document, fmt, fmt_joints as _j
 from ..scenarios.scenario import load_scenario, shipped_scenario_path
 
@@ -116,7 +116,7 @@ def _below_bound(tuned: dict[str, StepMetrics], bound) -> str:
 
 def _tuned_figure(tuned: dict[str, StepMetrics], exact, over, path: Path) -> Path:
     """Mean rise time per law and joint, beside the single-joint time-optimal figures."""
-    from ..results.plotting import plt, save_figure
+    from ..records.plotting import plt, save_figure
     laws = list(tuned)
     fig, ax = plt.subplots(figsize=(8, 4))
     width = 0.8 / len(laws)

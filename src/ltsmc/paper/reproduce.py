@@ -8,9 +8,9 @@ import time
 import numpy as np
 from pathlib import Path
 
-from ..results import plotting
-from ..results.metrics import METRIC_UNITS, StepMetrics, compute_metrics
-from ..results.trajectory import Trajectory, atomic_write_text
+from ..records import plotting
+from ..records.metrics import METRIC_UNITS, StepMetrics, compute_metrics
+from ..records.trajectory import Trajectory, atomic_write_text
 from .claims import evaluate_claims
 from ..scenarios.outputs import csv_text, dumps_json
 from .runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LONG_DURATION, LONG_RUN,

@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from ..results.metrics import (METRIC_DESCRIPTIONS, METRIC_FIELDS, METRIC_UNITS, StepMetrics,
+from ..records.metrics import (METRIC_DESCRIPTIONS, METRIC_FIELDS, METRIC_UNITS, StepMetrics,
                        compute_metrics, csv_header)
-from ..results.trajectory import atomic_write_text
+from ..records.trajectory import atomic_write_text
 from .scenario import Scenario
 
 __all__ = ["write_run", "run_metrics", "metrics_json", "dumps_json", "csv_text"]
@@ -97,7 +97,7 @@ def write_run(scenario: Scenario, out: Path, engine_name: str = "fast",
                                                                      *METRIC_FIELDS],
                                                     units=True))
     if traj is not None and figure:
-        from ..results import plotting
+        from ..records import plotting
         plotting.save_figure(plotting.run_figure(traj), out / "figure.png")
     mean = m.mean_over_runs()
     cols = ("final_error", "rms_ss", "rms_full", "overshoot_pct", "rise_time")

@@ -23,12 +23,12 @@ from ..plant.sensors import Sensor
 from ..controllers import Controller, registry
 from ..plant.disturbances import Disturbance, MeasurementNoise
 from ..plant.friction import JointFriction
-from ..results.metrics import StepMetrics
+from ..records.metrics import StepMetrics
 from ..models import Puma560
 from ..plant.references import Reference
 from ..engine.inputs import n_samples_for
 from ..engine.run import simulate, simulate_metrics
-from ..results.trajectory import Trajectory
+from ..records.trajectory import Trajectory
 from ..plant.uncertainty import Uncertainty
 from .tables import (_actuator, _arm, _build, _check_keys, _constants,
                               _dataclass_table, _disturbance, _friction, _measurement,

@@ -20,8 +20,8 @@ from scipy import stats
 
 from ..util.document import Document
 from ..util.document import fmt
-from ..results.metrics import METRIC_FIELDS
-from ..results.plotting import plt, save_figure  # headless backend chosen there
+from ..records.metrics import METRIC_FIELDS
+from ..records.plotting import plt, save_figure  # headless backend chosen there
 from .spec import Study
 
 __all__ = ["describe", "paired", "StudyData", "summarize"]

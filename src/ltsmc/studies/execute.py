@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..results.metrics import METRIC_FIELDS
+from ..records.metrics import METRIC_FIELDS
 from ..engine.inputs import failure_message
 from .spec import Study, parse_study
 from .store import Store

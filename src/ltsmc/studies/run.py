@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 from ..scenarios.outputs import csv_text, dumps_json
-from ..results.trajectory import atomic_write_text
+from ..records.trajectory import atomic_write_text
 from .analysis import StudyData, cell_table, summarize
 from .execute import execute, study_paths
 from .spec import load_study, resolve_study_arg

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from ..util.validation import ParameterError
-from ..results.metrics import METRIC_FIELDS
+from ..records.metrics import METRIC_FIELDS
 
 __all__ = ["Store", "METRIC_COLUMNS", "STORED_JOINTS"]
 

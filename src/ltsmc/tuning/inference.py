@@ -87,7 +87,7 @@ def cd_figure(res: dict[str, Any], path: str | Path) -> Path:
     """Demšar's critical-difference diagram: each law at its mean rank, a bar the length
     of CD, and every run of laws whose mean ranks lie within CD of each other joined by
     a line (they are not told apart)."""
-    from ..results.plotting import plt, save_figure
+    from ..records.plotting import plt, save_figure
     mean = np.array(res["mean_rank"])
     laws = res["laws"]
     k, cd = len(laws), res["critical_difference"]

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..util.codeversion import code_version, refuse_other_code
 from ..util.validation import ParameterError
-from ..results.metrics import StepMetrics
+from ..records.metrics import StepMetrics
 from . import scoring as S
 from .scoring import PENALTY, convergence
 from .spec import Tuning, load_tuning

@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 
 from ..engine.blocks import LANES
-from ..results.metrics import METRIC_FIELDS, StepMetrics
+from ..records.metrics import METRIC_FIELDS, StepMetrics
 from ..engine.run import simulate_metrics
 from .spec import Tuning
 

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from ..util.codeversion import code_version
-from ..results.trajectory import atomic_write_text
+from ..records.trajectory import atomic_write_text
 from .scoring import PENALTY, convergence
 
 __all__ = ["stored_restarts", "ship"]

@@ -44,7 +44,7 @@ from ..util import libm
 from ..util.validation import ParameterError, positive_int, read_toml
 from ..scenarios.scenario import (CONTROLLERS, Scenario, controller_class, load_scenario,
                                     resolve_scenario_arg, shipped_scenarios)
-from ..results.metrics import METRIC_FIELDS
+from ..records.metrics import METRIC_FIELDS
 
 __all__ = ["Tuning", "Param", "load_tuning", "parse_tuning"]
 

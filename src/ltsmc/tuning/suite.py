@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..util.validation import ParameterError, read_toml
-from ..results.trajectory import atomic_write_text
+from ..records.trajectory import atomic_write_text
 from .spec import tuning_path
 
 __all__ = ["is_suite", "load_suite", "run_suite", "leaderboard"]

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from ..util.codeversion import code_version
-from ..results.metrics import StepMetrics
+from ..records.metrics import StepMetrics
 from ..engine.run import SimulationError
-from ..results.trajectory import atomic_write_text
+from ..records.trajectory import atomic_write_text
 from . import scoring as S
 from .scoring import CONVERGED_REL, CONVERGED_WINDOW, PENALTY
 from .spec import Tuning
@@ -213,7 +213,7 @@ def _law_row(tu: Tuning, law: str, rows: list[dict], best: dict, restarts: list[
 def _pareto_figure(tu: Tuning, rows: list[dict], path: Path) -> None:
     """ITAE against torque TV (summed over joints) of every feasible candidate, and each
     law's non-dominated set."""
-    from ..results.plotting import plt, save_figure
+    from ..records.plotting import plt, save_figure
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for law in tu.laws:
         pts = []
@@ -249,7 +249,7 @@ def _pareto_figure(tu: Tuning, rows: list[dict], path: Path) -> None:
 def _convergence_figure(tu: Tuning, rows: list[dict], path: Path) -> None:
     """Best feasible objective against evaluations, per law and restart (one colour per
     law; the restarts of a law share it)."""
-    from ..results.plotting import plt, save_figure
+    from ..records.plotting import plt, save_figure
     fig, ax = plt.subplots(figsize=(7, 4))
     for k, law in enumerate(tu.laws):
         for r in range(tu.restarts):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results.trajectory import atomic_write_text
+from ..records.trajectory import atomic_write_text
 from .spec import Tuning
 
 __all__ = ["sweep_folder", "write_sweep", "SHOWN"]
@@ -94,7 +94,7 @@ def write_sweep(tu: Tuning, reps: dict[float, dict], out: Path) -> None:
 
 
 def _figure(tu: Tuning, reps: dict[float, dict], path: Path) -> None:
-    from ..results.plotting import plt, save_figure
+    from ..records.plotting import plt, save_figure
     metric, weights = tu.sweep
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
     for k, law in enumerate(tu.laws):

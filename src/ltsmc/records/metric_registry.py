@@ -3,7 +3,7 @@ samples, and its accumulator for the compiled loop (spec §5).
 
 A :class:`Metric` is the whole of a metric.  ``samples`` is the readable definition, on one
 run and joint (a :class:`Window`: the samples after the joint's step, and the last second);
-:func:`ltsmc.results.metrics.metrics_from_samples` evaluates it.  ``update`` and ``finish`` are the
+:func:`ltsmc.records.metrics.metrics_from_samples` evaluates it.  ``update`` and ``finish`` are the
 same definition accumulated inside the compiled loop without recording the trajectory:
 ``update`` adds one sample of one lane to the metric's own accumulators, ``finish`` turns
 the accumulators of a batch into values with the same floating-point formulas.
@@ -27,7 +27,7 @@ A metric's ``group`` says which samples its ``update`` sees, with which argument
 * ``"sliding"``: post-step samples of a law that records S (NaN otherwise),
   ``update(FA, IA, f, i, j, l, m, s, sg, eta, phi, use_phi)``;
 * ``"spectral"``: no accumulator; the loop keeps the torque history
-  (:func:`ltsmc.results.metrics.hf_power_rows`).
+  (:func:`ltsmc.records.metrics.hf_power_rows`).
 
 ``FA[f + r, j, l]`` / ``IA[i + r, j, l]`` are the metric's ``r``-th float / int
 accumulators of joint ``j``, lane ``l`` (``floats`` / ``ints`` give their start values);

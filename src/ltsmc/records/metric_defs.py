@@ -1,5 +1,5 @@
 """The one-dimensional definitions behind the metrics (spec §5; the rules are in
-:mod:`ltsmc.results.metrics`' docstring): crossings, python-control's ``step_info``, total
+:mod:`ltsmc.records.metrics`' docstring): crossings, python-control's ``step_info``, total
 variation, the periodogram above the cut-off, sign changes and the reaching time, each on
 one signal."""
 

@@ -56,7 +56,7 @@ Array = NDArray[np.float64]
 
 
 class Recorded(Protocol):
-    """What the metrics read of a recorded batch: a :class:`ltsmc.results.trajectory.Trajectory`
+    """What the metrics read of a recorded batch: a :class:`ltsmc.records.trajectory.Trajectory`
     (named by its fields, so that the metrics need not import the recording module, which
     itself builds :class:`StepMetrics`)."""
 
@@ -109,7 +109,7 @@ class _Metrics:
         return cls(**kw)
 
 
-#: every metric's name, in the registry's order (:data:`ltsmc.results.metric_registry.METRICS`)
+#: every metric's name, in the registry's order (:data:`ltsmc.records.metric_registry.METRICS`)
 METRIC_FIELDS: tuple[str, ...] = tuple(m.name for m in METRICS)
 
 StepMetrics = make_dataclass(
@@ -195,7 +195,7 @@ def step_levels(ref: Array, last: Array) -> tuple[int, float, float]:
 
 def metrics_from_samples(traj: Recorded, batched_spectra: bool = False) -> StepMetrics:
     """All metrics from the recorded samples, one run and joint at a time: each metric's
-    ``samples`` definition (:data:`ltsmc.results.metric_registry.METRICS`, with scipy's
+    ``samples`` definition (:data:`ltsmc.records.metric_registry.METRICS`, with scipy's
     ``periodogram`` and python-control's ``step_info``) on a :class:`Window` of the run,
     the readable definition against which the in-loop accumulation of the fast engine is
     tested.  On a thinned record the metrics are those of the thinned signal.
