@@ -83,6 +83,8 @@ class Link:
     com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     inertia: tuple[float, float, float, float, float, float] = (0.0,) * 6
     armature: float = 0.0
+    gear_ratio: float = 1.0                    # motor turns per joint turn (signed); for
+    #                                            a motor-side encoder and the transmission
     viscous: float = 0.0
     coulomb: float = 0.0
     qlim: tuple[float, float] = (-math.pi, math.pi)
@@ -106,6 +108,11 @@ class Link:
             object.__setattr__(self, k, _num(f"{w}.{k}", getattr(self, k)))
         for k in ("mass", "armature", "viscous", "coulomb"):
             object.__setattr__(self, k, _num(f"{w}.{k}", getattr(self, k), 0.0))
+        g = _num(f"{w}.gear_ratio", self.gear_ratio)
+        if g == 0.0:
+            raise ParameterError(f"{w}.gear_ratio", "must be a number != 0 (motor turns per "
+                                 "joint turn)", g)
+        object.__setattr__(self, "gear_ratio", g)
         object.__setattr__(self, "com", _vec(f"{w}.com", self.com, 3))
         object.__setattr__(self, "inertia", _vec(f"{w}.inertia", self.inertia, 6))
         lo, hi = _vec(f"{w}.qlim", self.qlim, 2)
@@ -271,6 +278,7 @@ def _link(i: int, t: Any) -> Link:
         jm = _num(f"{where}.motor_inertia", t.pop("motor_inertia", 0.0), 0.0)
         g = _num(f"{where}.gear_ratio", t.pop("gear_ratio", 1.0))
         t["armature"] = g * g * jm
+        t["gear_ratio"] = g
     return Link(**t)
 
 

@@ -101,14 +101,14 @@ def _limit_vector_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
         nl = min(W, hi - b0)
         # every per-lane array a row-slice of one buffer with constant offsets (as in the
         # engine: separate arrays are unrelated pointers, and the lane loops stay scalar)
-        WS = np.zeros((82, W))
+        WS = np.zeros((85, W))
         q, qd, st, sn, tau = WS[0:3], WS[3:6], WS[6:9], WS[9:12], WS[12:15]
         dg, U = WS[15:22], WS[22:25]
-        K = WS[25:55].reshape((10, 3, W))
-        Wp = WS[55:58].reshape((1, 3, W))  # the rigid-body plant's work rows (unused here)
-        Zp = WS[58:61]
-        Mp = WS[61:70].reshape((3, 3, W))
-        nm = li.Model(li.EXPLICIT, 3, PH, Wp, WS[70:73], WS[73:76], WS[76:79], WS[79:82],
+        K = WS[25:58].reshape((11, 3, W))
+        Wp = WS[58:61].reshape((1, 3, W))  # the rigid-body plant's work rows (unused here)
+        Zp = WS[61:64]
+        Mp = WS[64:73].reshape((3, 3, W))
+        nm = li.Model(li.EXPLICIT, 3, PH, Wp, WS[73:76], WS[76:79], WS[79:82], WS[82:85],
                       Mp, 0.0)
         for k in range(n - 1):
             smc_law_n(li.Context(3, dt, o, q, qd, R[k], RD[k], RDD[k], st, sn, tau, False,
@@ -118,7 +118,7 @@ def _limit_vector_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
             for i in range(3):
                 for l in lanes:
                     U[i, l] = tau[i, l] + noise[kd, i, b0 + min(l, nl - 1)]
-            providers._rk4_explicit(P, li.EXPLICIT, 3, q, qd, U, dt, 1, K, Wp, Mp, Zp,
+            providers._rk4_explicit(P, li.EXPLICIT, 3, q, qd, U, U, dt, 1, K, Wp, Mp, Zp,
                                     lanes, fr, 0.0)
         for i in range(3):
             for l in range(nl):

@@ -62,7 +62,7 @@ LAW_SIG = types.void(types.int64, types.int64, types.int64, types.int64, types.f
                      types.int64, types.int64, types.int64, types.int64, types.int64,
                      types.int64, types.int64)
 OPS_SIG = types.void(types.int64, types.int64, types.int64)
-PLANT_SIG = types.void(types.int64, types.int64, types.float64, types.int64)
+PLANT_SIG = types.void(types.int64, types.int64, types.int64, types.float64, types.int64)
 
 
 @intrinsic
@@ -126,7 +126,8 @@ class SplitModel(NamedTuple):
 class CoreLayout(NamedTuple):
     """Row offsets of the block buffer (all compile-time constants of the units).
 
-    Rows ``0..11n``: q, qd, qm, qdm, tau, ta, u, tc, lim, sat, qddm; then the ops unit's region (``o_mo``,
+    Rows ``0..12n``: q, qd, qm, qdm, tau, ta, u, tc, lim, sat, qddm, ea (the torque the
+    motor envelope lets through at the sample's start, ``ta`` without one); then the ops unit's region (``o_mo``,
     :func:`ops_rows`), the RK4 stages, the plant's work rows, the plant's parameters; the
     law's rows start at ``rows`` (gains, state, new state, diagnostics)."""
 
@@ -159,10 +160,10 @@ def ops_rows(n: int, n_ph: int) -> tuple[int, ...]:
 def core_layout(n: int, n_pa: int, n_ph: int) -> CoreLayout:
     """The block buffer's core rows for an arm of ``n`` joints, ``n_pa`` plant and
     ``n_ph`` nominal parameters."""
-    o_mo = 11 * n                 # state, measured, torques, the drive's limit and cut,
-    #                               the measured acceleration
+    o_mo = 12 * n                 # state, measured, torques, the drive's limit and cut,
+    #                               the measured acceleration, the envelope's torque
     o_k = o_mo + ops_rows(n, n_ph)[-1]
-    o_pw = o_k + 10 * n
+    o_pw = o_k + 11 * n
     o_pa = o_pw + NW * n + n * n + n
     return CoreLayout(n, n_pa, n_ph, o_mo, o_k, o_pw, o_pa, o_pa + n_pa)
 

@@ -21,6 +21,7 @@ from . import compiled
 from . import kernels
 from ..util.validation import ParameterError
 from ..arms import Arm
+from ..plant.friction import PUMA560_GEAR_RATIO as _PUMA_GEAR
 from ..plant.references import Step, check_reference, for_joints
 from ..records.trajectory import Trajectory
 from ..plant.uncertainty import NoUncertainty
@@ -68,21 +69,22 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
                  substeps, batch, seed, runs, uncertainty, record_every, engine_name, q_max,
                  qd_max, info, threads, measurement, want_metrics: bool,
                  trajectory_wanted: bool = True, gains=None, actuator=None,
-                 friction=None, sensor=None, spectra: bool = True, lanes: int | None = None
-                 ) -> tuple[Trajectory | None, Any]:
+                 friction=None, sensor=None, spectra: bool = True, lanes: int | None = None,
+                 transmission=None) -> tuple[Trajectory | None, Any]:
     """Run the batch; return (trajectory recorded every ``record_every``, metrics or
     None).  Failures are left in ``trajectory.info["fail"]`` for the caller to raise.
     ``actuator``: the drives (:class:`ltsmc.plant.actuators.Actuator` of n joints; default
     ideal); ``friction``: joint friction of the explicit PUMA plant (a generic arm's is
     in its arm file); ``sensor``: what the controller measures
-    (:class:`ltsmc.plant.sensors.Sensor`; default: exact, immediate).
+    (:class:`ltsmc.plant.sensors.Sensor`; default: exact, immediate); ``transmission``:
+    elastic joints (:class:`ltsmc.plant.transmission.Transmission`; default: rigid).
     Without ``trajectory_wanted``: ``(None, (metrics, fail))``, the runs simulated in
     chunks of :data:`METRICS_CHUNK` so that memory stays bounded."""
     from ..records import metrics as M
     from . import metrics_loop as ML
     from ..controllers import interface as li
     from .inputs import (_actuator_info, _friction_vector, checked_actuator,
-                             checked_sensor, probe_law, sampled_inputs)
+                         checked_sensor, elastic_plant, probe_law, sampled_inputs)
 
     from ..controllers._sliding import EXPLICIT
     explicit = not isinstance(plant, Arm)         # the paper's PUMA, its explicit model
@@ -112,6 +114,7 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
         raise ParameterError("friction", "of a generic arm is set in its arm file (viscous, "
                              "coulomb per link)", show_value=False)
     fr = _friction_vector(friction)
+    env = act.envelope()              # the motor envelope, read by the plant's RK4 stages
     if reference is None and not explicit:
         raise ParameterError("reference", f"is needed on the {n}-joint arm {name!r} (the "
                              "default, the paper's 0 -> 5 rad step, is the PUMA's): give "
@@ -125,7 +128,10 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
         si.runs, si.t_all, si.R, si.RD, si.RDD, si.ratio, si.streams, si.noise, si.meas)
     n_runs = runs_arr.size
     act_mode, act_lim, act_step, act_alpha, act_vmax = act.arrays(control_dt)
-    sens_mode, sens_step, sens_par, delay = sen.arrays(control_dt)
+    gear = (None if sen.encoder_side != "motor" else transmission.gear_ratios(plant)
+            if transmission is not None else _PUMA_GEAR if explicit else
+            [ln.gear_ratio for ln in plant.description.links])
+    sens_mode, sens_step, sens_par, delay = sen.arrays(control_dt, gear)
     if explicit:
         from .inputs import puma_plant_params
         P = np.ascontiguousarray(puma_plant_params(controller, plant, uncertainty or
@@ -159,6 +165,9 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
                                                    dtype=np.float64)
     q0 = np.ascontiguousarray(np.broadcast_to(start, (n_runs, n)))
     qd0 = np.zeros((n_runs, n))
+    P, tail, xe0 = elastic_plant(transmission, plant, P, q0, env, engine_name,
+                                 float(control_dt), int(substeps))
+    fr = np.concatenate([fr, tail])
     if gains is None:   # per-run gains (a tuning's candidates) are not the controller's:
         # its warning would speak of one candidate, once per generation
         _warn_if_the_layer_is_crossed_in_one_sample(controller, start, float(control_dt),
@@ -180,9 +189,11 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
             "engine": engine_name, "substeps": substeps, "record_every": record_every,
             "duration": duration, "arm": name}
     meta.update(_actuator_info(act_mode, float(control_dt), act_lim, act_step, act_alpha,
-                               act_vmax))
+                               act_vmax, act))
     if sens_mode or delay:
         meta["sensor"] = sen.describe()
+    if transmission is not None:
+        meta["transmission"] = transmission.describe(plant)
     meta.update(info or {})
 
     n_dg = controller.diagnostics_size()
@@ -219,7 +230,7 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
         return (Pc, mdh, n, R, RD, RDD, noise[cut], meas[cut], ratio, float(control_dt),
                 substeps, rec, q0[cut], qd0[cut], st0[cut], float(q_max), float(qd_max), Q,
                 QD, TAU, D, DG, fail, int(act_mode), act_lim, act_step, act_alpha, act_vmax,
-                int(sens_mode), sens_step, sens_par, int(delay), TAUC, fr)
+                int(sens_mode), sens_step, sens_par, int(delay), TAUC, fr, xe0[cut])
 
     if engine_name in ("fast", "fused"):
         width = blocks.block_width(n_runs) if lanes is None else lanes

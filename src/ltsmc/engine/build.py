@@ -93,17 +93,19 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
 
 
 def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: int,
-               width: int):
+               width: int, elastic: bool = False):
     """The plant unit of the split engine's core: ``substeps`` RK4 steps of the plant (the
     explicit PUMA's forward dynamics or an arm's RNEA + CRBA + Cholesky; ``plant_fric``
     0.0: no friction) on the block buffer's rows (q, qd advanced in place under the torque
     ``u``, the stages and work rows of :func:`buffer.core_layout`), a cfunc
-    :data:`buffer.PLANT_SIG` ``(ws, friction, h, substeps)`` the core calls once per
-    sample.  Compiled beside the core's own loop (most of a rigid-body core's compile was
-    the plant's).  The same RK4 as the fused kernel's (``providers``): the same bits."""
+    :data:`buffer.PLANT_SIG` ``(ws, friction, motors, h, substeps)`` the core calls once
+    per sample.  Compiled beside the core's own loop (most of a rigid-body core's compile
+    was the plant's).  The same RK4 as the fused kernel's (``providers``): the same bits.
+    ``elastic``: the elastic-joint plant (``providers._rk4_elastic``), its motors' rows
+    at ``motors`` (:data:`providers.XE_ROWS` rows of ``width``)."""
     from . import providers
     key = ("plant", int(n), int(mdh), int(n_pa), int(n_ph), float(plant_fric), int(n_fr),
-           int(width))
+           int(width), bool(elastic))
     if key in _units:
         return _units[key]
     folder = _unit_folder("plant", key)
@@ -113,18 +115,34 @@ def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: 
     o_k, o_pw, o_pa = lay.o_k, lay.o_pw, lay.o_pa
     o_m = o_pw + NW * n_c
     rk4 = providers._rk4_explicit if mdh_c == li.EXPLICIT else providers._rk4_rigid
+    n_xe = providers.XE_ROWS
 
-    def plant_fn(ws, pfr, h, substeps):
-        W = numba.carray(buffer.as_ptr(ws), (rows, LW))
-        rk4(W[o_pa:o_pa + n_pa], mdh_c, n_c, W[0:n_c], W[n_c:2 * n_c],
-            W[6 * n_c:7 * n_c], h, substeps, W[o_k:o_k + 10 * n_c].reshape((10, n_c, LW)),
-            W[o_pw:o_m].reshape((NW, n_c, LW)),
-            W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
-            range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c)
+    if elastic:
+        rk4e = providers._rk4_elastic
+
+        def plant_fn(ws, pfr, xe, h, substeps):
+            W = numba.carray(buffer.as_ptr(ws), (rows, LW))
+            rk4e(W[o_pa:o_pa + n_pa], mdh_c, n_c, W[0:n_c], W[n_c:2 * n_c],
+                 W[6 * n_c:7 * n_c], W[5 * n_c:6 * n_c], h, substeps,
+                 W[o_k:o_k + 11 * n_c].reshape((11, n_c, LW)),
+                 W[o_pw:o_m].reshape((NW, n_c, LW)),
+                 W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
+                 range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c,
+                 numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)))
+    else:
+        def plant_fn(ws, pfr, xe, h, substeps):
+            W = numba.carray(buffer.as_ptr(ws), (rows, LW))
+            rk4(W[o_pa:o_pa + n_pa], mdh_c, n_c, W[0:n_c], W[n_c:2 * n_c],
+                W[6 * n_c:7 * n_c], W[5 * n_c:6 * n_c], h, substeps,
+                W[o_k:o_k + 11 * n_c].reshape((11, n_c, LW)),
+                W[o_pw:o_m].reshape((NW, n_c, LW)),
+                W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
+                range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c)
 
     plant_fn.__qualname__ = plant_fn.__name__ = "plant_" + folder[6:]
     unit = _build_cfunc(plant_fn, buffer.PLANT_SIG, folder,
-                        f"the plant of {n} joints (once for every law)", f"about {3 * n} s")
+                        f"the {'elastic-joint ' if elastic else ''}plant of {n} joints (once "
+                        "for every law)", f"about {3 * n} s")
     _units[key] = unit
     return unit
 
@@ -188,7 +206,7 @@ def _law_body(jit_law, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, 
                        numba.carray(buffer.as_ptr(prd), (n_c,)),
                        numba.carray(buffer.as_ptr(prdd), (n_c,)), W[o_st:o_st + ns],
                        W[o_sn:o_sn + ns], W[4 * n_c:5 * n_c], tanh_c, diag != 0,
-                       W[5 * n_c:6 * n_c], W[8 * n_c:9 * n_c], W[9 * n_c:10 * n_c],
+                       W[11 * n_c:12 * n_c], W[8 * n_c:9 * n_c], W[9 * n_c:10 * n_c],
                        W[10 * n_c:11 * n_c])
         run_law(c, W, model(W, ws, ops))
 

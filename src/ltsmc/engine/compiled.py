@@ -33,7 +33,7 @@ from . import numpy_loop
 from ..controllers import buffer
 from . import metrics_loop as ML
 from ..arms import _rbd as R
-from .providers import _rk4, _rk4_explicit, _rk4_rigid
+from .providers import XE_ROWS, _rk4, _rk4_elastic, _rk4_explicit, _rk4_rigid
 from ..controllers import interface as li
 from ..controllers import registry
 from ..controllers._sliding import EXPLICIT
@@ -55,7 +55,7 @@ def is_shipped(controller) -> bool:
 def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt, substeps,
                   rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, act_mode,
                   act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step, sens_par,
-                  delay, TAUC, fr) -> None:
+                  delay, TAUC, fr, xe0) -> None:
     """Reference execution for an n-joint arm: Python over time, numpy over the batch.
 
     The loop is :func:`ltsmc.engine.numpy_loop.reference_loop`; ``nm`` the nominal-model tuple
@@ -63,24 +63,37 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     ``act_mode`` 0: ideal) with the command recorded in ``TAUC (B, n_rec or 0, n)``; the
     sensor ``sens_*`` and ``delay`` (``stages.sense``, ``stages.delay_command``; mode 0 and
     delay 0: exact, immediate);
-    ``fr`` the joint friction of the explicit PUMA plant (``ltsmc.plant.friction``)."""
+    ``fr`` the joint friction of the explicit PUMA plant (``ltsmc.plant.friction``), then
+    the motor envelope and the transmission when there are; ``xe0 (B, 2 n)`` the motors'
+    initial angle and speed of an elastic-joint plant (``ltsmc.plant.transmission``), ``(B,
+    0)`` for a rigid one."""
     n_runs = q0.shape[0]
     h = dt / substeps
     pa = np.ascontiguousarray(np.broadcast_to(P.T, (P.shape[1], n_runs)))
-    K = np.zeros((10, n, n_runs))
+    K = np.zeros((11, n, n_runs))
     W = np.zeros((R.NW, n, n_runs))
     M = np.zeros((n, n, n_runs))
     Z = np.zeros((n, n_runs))
 
     pf = li.friction_flag(mdh, P, n, fr)
+    motor = None
+    if xe0.shape[1]:
+        X = np.zeros((XE_ROWS, n, n_runs))
+        X[0] = xe0[:, :n].T
+        X[1] = xe0[:, n:].T
+        motor = (X[0], X[1])
 
-    def advance(q, qd, u):
-        _rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, (slice(None),), fr, pf)
+        def advance(q, qd, u, ta):
+            _rk4_elastic(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, (slice(None),),
+                         fr, pf, X)
+    else:
+        def advance(q, qd, u, ta):
+            _rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, (slice(None),), fr, pf)
 
     numpy_loop.reference_loop(law, o, G, nm, n, R_, RD, RDD, noise, meas, ratio, dt,
                               rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
                               advance, (act_mode, act_lim, act_step, act_alpha, act_vmax),
-                              TAUC, (sens_mode, sens_step, sens_par, delay))
+                              TAUC, (sens_mode, sens_step, sens_par, delay), fr, motor)
 
 
 LANES = blocks.LANES   # runs per block of the arm kernel (lanes of the block buffer)
@@ -122,33 +135,39 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
     # whole RK4 step, so that the plant's dynamics compile beside the core; the fused
     # kernel inlines them
     if law_body is None:
-        def advance(plant, ws, fra, pa, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr):
-            buffer.call_void(plant, (ws, fra, h, substeps))
+        def advance(plant, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp,
+                    lanes, fr):
+            buffer.call_void(plant, (ws, fra, xea, h, substeps))
     else:
         rk4 = _rk4_explicit if mdh == EXPLICIT else _rk4_rigid
 
-        def advance(plant, ws, fra, pa, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr):
-            rk4(pa, mdh, n, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
+        def advance(plant, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp,
+                    lanes, fr):
+            rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
     advance.__qualname__ = advance.__name__ = f"advance_{name}"
     advance = register_jitable(error_model="numpy")(advance)
 
     def core_loop(o, G, ph, P, R_, RD, RDD, noise, meas, ratio, dt,
                   substeps, rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
                   act_mode, act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step,
-                  sens_par, delay, TAUC, fr, mk, my0, mdy, k_last,
+                  sens_par, delay, TAUC, fr, xe0, mk, my0, mdy, k_last,
                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, lo, hi, law,
                   ops, plant):
         """Runs ``lo..hi-1`` in blocks: simulate, record every ``rec_every`` samples (0:
         nothing), accumulate the metrics (``metrics_loop``) into ``FACC, IACC``, and,
         when ``TAUF`` is not empty, keep the full-rate applied torque of runs
         ``tauf_lo..`` in ``TAUF (n_samples, n, runs)``; the law called through ``law``
-        (split) or inline (fused)."""
+        (split) or inline (fused).  ``xe0 (runs, 2 n)``: the motors' start of an
+        elastic-joint plant (``(runs, 0)``: rigid), whose motor rows the plant unit
+        advances; the envelope reads the motors' speed, a motor-side encoder their
+        angle."""
         n_samples = R_.shape[0]
         h = dt / substeps
         n_meas = meas.shape[1]
         rec_cmd = TAUC.shape[1] > 0
         sat_on = (act_mode & 1) != 0
         keep_tau = TAUF.shape[0] > 0
+        env = fr.shape[0] > stages.ENV       # a motor envelope (ltsmc.plant.actuators)
         n_g, n_st, n_dg = G.shape[1], st0.shape[1], DG.shape[2]
         ns, nd = max(n_st, 1), max(n_dg, 1)
         o_g = rows
@@ -174,11 +193,20 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         LIM = WS[o_x + 8 * n:o_x + 9 * n]      # the drive's limit, as the law sees it
         SAT = WS[o_x + 9 * n:o_x + 10 * n]     # what the drive cut (Context.sat)
         QDDM = WS[o_x + 10 * n:o_x + 11 * n]   # the measured acceleration (Context.qdd)
-        K = WS[o_k:o_k + 10 * n].reshape((10, n, LW))
+        EA = WS[o_x + 11 * n:o_x + 12 * n]     # the envelope's torque at t_k (Context.ta)
+        K = WS[o_k:o_k + 11 * n].reshape((11, n, LW))
         Wp = WS[o_pw:o_pw + NW * n].reshape((NW, n, LW))
         Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
         Zp = WS[o_pw + NW * n + n * n:o_pa]
         fra = buffer.addr_of(fr)
+        n_x = xe0.shape[1]                  # 2 n for an elastic-joint plant, else 0
+        XE = np.zeros((XE_ROWS * n if n_x > 0 else 1, LW))
+        xea = buffer.addr_of(XE)
+        TH = XE[0:n] if n_x > 0 else q       # the motors (theta, theta') or the links
+        THD = XE[n:2 * n] if n_x > 0 else qd
+        motor_side = (sens_mode & 32) != 0   # sensors.MOTOR: the encoder on the motor
+        SQ = TH if motor_side else q
+        SQD = THD if motor_side else qd
         g = WSall[o_g:o_g + n_g]
         st = WSall[o_st:o_st + ns]
         sn = WSall[o_sn:o_sn + ns]
@@ -210,9 +238,12 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                     qd[i, l] = qd0[b, i]
                 for j in range(n_st):
                     st[j, l] = st0[b, j]
+                for j in range(n_x):
+                    XE[j, l] = xe0[b, j]
                 for i in range(n):
                     PHIb[i, l] = phi[b if phi.shape[0] > 1 else 0, i]
                     ta[i, l] = 0.0
+                    EA[i, l] = 0.0
                     SAT[i, l] = 0.0
                     QDDM[i, l] = 0.0
                     LIM[i, l] = act_lim[i] if sat_on else np.inf
@@ -232,7 +263,7 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                         b = b0 + min(l, nl - 1)
                         for i in range(2 * n):
                             NZ[i, l] = meas[b, km, i]
-                        stages.sense(sens_mode, q, qd, NZ, qm, qdm, QDDM, QP, VF, sens_step,
+                        stages.sense(sens_mode, SQ, SQD, NZ, qm, qdm, QDDM, QP, VF, sens_step,
                                      sens_par, dt, k == 0, n, l)
                 rec_now = rec_every > 0 and k % rec_every == 0
                 diag = rec_now
@@ -257,25 +288,33 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                     for i in range(n):
                         for l in lanes:
                             ta[i, l] = cmd[i, l]
+                if env:
+                    for l in lanes:
+                        stages.envelope(fr, ta, THD, EA, SAT, n, l)
+                else:
+                    for i in range(n):
+                        for l in lanes:
+                            EA[i, l] = ta[i, l]
                 kd = k // ratio
                 if rec_now:
                     row = k // rec_every
                     for l in live:
                         if alive[l]:
                             stages.record_lane(Q, QD, TAU, D, TAUC, DG, b0 + l, row, kd, q, qd,
-                                               ta, tau, dg, noise, n, rec_cmd, l)
+                                               EA, tau, dg, noise, n, rec_cmd, l)
                 if keep_tau:
                     for i in range(n):
                         for l in live:
-                            TAUF[k, i, b0 + l - tauf_lo] = ta[i, l]
-                ML.accumulate(k, q, qd, R_, ta, dg, FA, IA, mk, my0, mdy, k_last, n_samples,
+                            TAUF[k, i, b0 + l - tauf_lo] = EA[i, l]
+                ML.accumulate(k, q, qd, R_, EA, dg, FA, IA, mk, my0, mdy, k_last, n_samples,
                               s_off, eta_off, PHIb, use_phi, tau, act_lim, sat_on, n, nl)
                 if k == n_samples - 1:
                     break
                 for i in range(n):
                     for l in lanes:
                         u[i, l] = ta[i, l] + noise[b0 + min(l, nl - 1), kd, i]
-                advance(plant, ws, fra, pa, q, qd, u, h, substeps, K, Wp, Mp, Zp, lanes, fr)
+                advance(plant, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp,
+                        lanes, fr)
                 n_alive -= stages.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
                 if n_alive == 0:
                     break

@@ -177,15 +177,20 @@ def _friction_vector(friction) -> np.ndarray:
 
 
 def _actuator_info(mode: int, dt: float, lim: np.ndarray, step: np.ndarray,
-                   alpha: np.ndarray, vmax: np.ndarray | None = None) -> dict[str, Any]:
+                   alpha: np.ndarray, vmax: np.ndarray | None = None, act=None
+                   ) -> dict[str, Any]:
     """``{"actuator": {...}}`` for a trajectory's info when the drives are not ideal, from
-    the loop's actuator arrays (``Actuator.arrays``)."""
+    the loop's actuator arrays (``Actuator.arrays``) and, with a motor envelope, the
+    ``act``'s no-load speeds and stall torques."""
     if not mode:
         return {}
     lag = [(-dt / math.log(1.0 - x)) if 0.0 < x < 1.0 else 0.0 for x in alpha]
     out = {"torque_limit": lim.tolist(), "rate_limit": (step / dt).tolist(), "lag": lag}
     if vmax is not None and np.isfinite(vmax).any():
         out["speed_limit"] = vmax.tolist()
+    if act is not None and act.envelope().size:
+        out["no_load_speed"] = list(act.no_load_speed)
+        out["stall_torque"] = list(act.stall_torque)
     return {"actuator": out}
 
 
@@ -247,3 +252,73 @@ def failure_message(run: int, sample: int, joint: int, control_dt: float,
     """``run 3 diverged at t = 1.2 s: joint 2 left ...`` for a ``fail`` row of the loop."""
     return (f"run {run} diverged at t = {sample * control_dt:.6g} s: joint {joint + 1} "
             f"left |q| <= {q_max:g} rad, |qd| <= {qd_max:g} rad/s or became non-finite")
+
+
+#: the largest |h lambda| of a transmission's mode the plant's RK4 is given (its stability
+#: region reaches 2.83 on the imaginary axis, 2.79 on the real one)
+RK4_REACH = 2.5
+
+
+def elastic_plant(transmission, plant, P: np.ndarray, q0: np.ndarray, env: np.ndarray,
+                  engine_name: str, control_dt: float = 1e-3, substeps: int = 1
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The elastic-joint plant's arrays (``ltsmc.plant.transmission``): the plant's
+    parameters ``P`` with the links' armature moved to the motors (zeroed), the tail of
+    the friction vector (the motor envelope ``env``, unbounded where there is none, then
+    ``(K, D, J)``) and the motors' start ``(B, 2 n)``: at rest, the springs carrying the
+    arm's weight, ``theta = q + g(q) / K`` (each run's own plant).  Without a
+    transmission: ``P`` itself, ``env`` and ``(B, 0)``.
+
+    Each joint's transmission mode, ``m x'' + D x' + K x = 0`` with ``1 / m = 1 / J +
+    (M(q0)^-1)_ii`` (the link's inverse inertia at the start, the largest over the runs),
+    must lie inside the RK4's stability region at ``h = control_dt /
+    substeps`` (``|h lambda| <= RK4_REACH``): a stiffer spring is refused, naming the
+    substeps it needs, rather than left to diverge."""
+    from ..arms import Arm, _rbd as R
+    from ..plant.transmission import Transmission
+    B = q0.shape[0]
+    if transmission is None:
+        return P, env, np.zeros((B, 0))
+    if not isinstance(transmission, Transmission):
+        raise ParameterError("transmission", "must be an ltsmc.plant.transmission."
+                             "Transmission", type(transmission).__name__, show_value=False)
+    if not isinstance(plant, Arm):
+        raise ParameterError("robot.transmission", "is for an arm (an arm file or a URDF): "
+                             "the paper's explicit PUMA model holds its motor inertias in "
+                             'its lumped constants; use arm = "puma560-6"', show_value=False)
+    if engine_name == "fused":
+        raise ParameterError("engine", '"fused" runs rigid plants only; an elastic plant '
+                             'runs on "fast" (the split engine) and "reference"',
+                             engine_name)
+    n, mdh = plant.n, plant.description.mdh
+    tr = transmission.vector(plant)
+    P = np.array(P, dtype=np.float64)
+    P[:, [k * R.NP + R.ARM for k in range(n)]] = 0.0
+    pa = np.ascontiguousarray(np.broadcast_to(P.T, (P.shape[1], B)))
+    g = np.empty((n, B))
+    z = np.zeros((n, B))
+    R.rnea(pa, mdh, n, np.ascontiguousarray(q0.T), z, z, 1.0, 0.0, g, np.zeros((R.NW, n, B)),
+           (slice(None),))
+    theta = q0 + g.T / tr[:n]
+    M = np.empty((n, n, B))
+    W = np.zeros((R.NW, n, B))
+    R.transforms(pa, mdh, n, np.ascontiguousarray(q0.T), W, (slice(None),))
+    R.crba(pa, n, M, W, (slice(None),))
+    h = control_dt / substeps
+    Minv = np.linalg.inv(np.moveaxis(M, 2, 0))
+    for i in range(n):
+        Kt, D, J = tr[i], tr[n + i], tr[2 * n + i]
+        m = 1.0 / (1.0 / J + Minv[:, i, i].max())
+        lam = np.abs(np.roots([m, D, Kt])).max()
+        if h * lam > RK4_REACH:
+            need = int(np.ceil(control_dt * lam / RK4_REACH))
+            raise ParameterError("simulation.substeps", f"joint {i + 1}: the transmission's "
+                                 f"mode (|lambda| = {lam:.4g} 1/s: stiffness {Kt:g} N m/rad, "
+                                 f"damping {D:g} N m s/rad, J = {J:g} kg m^2 against a link "
+                                 f"inertia {1.0 / Minv[:, i, i].max():.4g}) is beyond the RK4's "
+                                 "stability "
+                                 f"at h = {h:g} s; give substeps >= {need}", substeps)
+    if env.size == 0:
+        env = np.concatenate([np.full(n, np.inf), np.zeros(n)])
+    return (np.ascontiguousarray(P), np.concatenate([env, tr]),
+            np.ascontiguousarray(np.hstack([theta, np.zeros((B, n))])))

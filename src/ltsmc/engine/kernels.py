@@ -119,13 +119,15 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     n_samples = rest[0].shape[0]
     st0, DG = rest[11], rest[18]
     n, n_pa, n_ph = int(n), int(P.shape[1]), int(ph.size)
-    plant_fric = li.friction_flag(mdh, P, n, rest[-1])
+    plant_fric = li.friction_flag(mdh, P, n, rest[-2])
     nom_fric = li.friction_flag(nom_mdh, ph, n)
     sizes = (int(G.shape[1]), int(st0.shape[1]), int(DG.shape[2]))
     # the reference rows and the friction vector are read through their addresses
     R_, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in rest[:3])
-    fr = np.ascontiguousarray(rest[-1], dtype=np.float64)
-    rest = (R_, RD, RDD) + tuple(rest[3:-1]) + (fr,)
+    fr = np.ascontiguousarray(rest[-2], dtype=np.float64)
+    xe0 = np.ascontiguousarray(rest[-1], dtype=np.float64)
+    elastic = bool(xe0.shape[1])          # an elastic-joint plant (its motors' start)
+    rest = (R_, RD, RDD) + tuple(rest[3:-2]) + (fr, xe0)
     # a read-only input (a broadcast view: q0 of a single run) is another numba type, and
     # so another compile of the same kernel: inputs are made writable copies
     call = tuple(np.array(a) if isinstance(a, np.ndarray) and not a.flags.writeable else a
@@ -147,7 +149,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
             _announce(folder, what, f"about {5 * n} s on two cores")  # 12 s: 3, 36 s: 7
             child = _aside(key, folder, sig)
         pkey = ("plant", n, int(mdh), n_pa, n_ph, float(plant_fric), int(fr.size),
-                int(lanes))
+                int(lanes), elastic)
         # a rigid-body plant (RNEA + CRBA + Cholesky, 10-19 s) compiles aside as well; the
         # explicit PUMA's (2 s) compiles here, quicker than a child process starts; one
         # built in this process already is not looked for on disk (a tuning calls this

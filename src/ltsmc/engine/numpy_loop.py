@@ -6,21 +6,27 @@ from __future__ import annotations
 
 import numpy as np
 
-from .stages import actuate, delay_command, sense
+from ..plant.sensors import MOTOR
+from .stages import ENV, actuate, delay_command, envelope, sense
 
 
 def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, rec_every, q0,
                    qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, advance,
-                   act=(0, None, None, None, None), TAUC=None, sens=(0, None, None, 0)
-                   ) -> None:
+                   act=(0, None, None, None, None), TAUC=None, sens=(0, None, None, 0),
+                   fr=None, motor=None) -> None:
     """The sampled-data loop of the reference engines (the PUMA's :func:`run_reference` and
     ``engine.compiled.run_reference``): Python over time, numpy over the batch, ``n`` joints.
 
-    ``nominal`` is what the law receives as its model argument; ``advance(q, qd, u)``
-    integrates the plant over one sample with the torque ``u`` (applied torque plus
-    disturbance) held, updating ``q, qd (n, B)`` in place; ``act`` the actuator
+    ``nominal`` is what the law receives as its model argument; ``advance(q, qd, u, ta)``
+    integrates the plant over one sample with the torque ``u`` (the drive's output ``ta``
+    plus the disturbance) held, updating ``q, qd (n, B)`` in place; ``act`` the actuator
     ``(mode, limit, step, alpha, speed limit)`` (``actuate``), ``sens`` the sensor
-    ``(mode, encoder step, filter factor, delay)`` (``sense``, ``delay_command``).
+    ``(mode, encoder step, filter factor, delay)`` (``sense``, ``delay_command``); ``fr``
+    the plant's friction vector, with the motor envelope when it is longer than
+    ``stages.ENV`` (``envelope``: the recorded torque and ``Context.ta``); ``motor`` the
+    motors' ``(theta, theta')`` of an elastic-joint plant (advanced in place by
+    ``advance``): the envelope acts at the motor's speed, and a motor-side encoder
+    (``sensors.MOTOR``) reads them instead of the link's ``q, qd``.
     Outputs as :func:`run_reference`."""
     act_mode, act_lim, act_step, act_alpha, act_vmax = act
     sens_mode, sens_step, sens_par, delay = sens
@@ -40,6 +46,8 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     rec_cmd = TAUC is not None and TAUC.shape[1] > 0
     dg = np.empty((DG.shape[2], n_runs))
     alive = np.ones(n_runs, dtype=bool)
+    env = fr is not None and fr.shape[0] > ENV
+    ea = np.empty((n, n_runs))
     n_meas = meas.shape[1]
     lanes = slice(None)
     if sens_mode:
@@ -50,10 +58,12 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     if delay:
         DB = np.empty((delay + 1, n, n_runs))
         cmd = np.empty((n, n_runs))
+    src = (q, qd) if motor is None else motor
+    sq, sqd = (src if sens_mode & MOTOR else (q, qd))
     for k in range(n_samples):
         m = meas[:, k if n_meas > 1 else 0, :].T
         if sens_mode:
-            sense(sens_mode, q, qd, m, qm, qdm, qddm, qprev, vf, sens_step, sens_par, dt,
+            sense(sens_mode, sq, sqd, m, qm, qdm, qddm, qprev, vf, sens_step, sens_par, dt,
                   k == 0, n, lanes)
             seen = (qm, qdm)
         else:
@@ -70,20 +80,24 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
             u = applied
         else:
             u = cmd
-        ta[:] = u
+        if env:
+            envelope(fr, u, src[1], ea, sat, n, lanes)
+            ta[:] = ea
+        else:
+            ta[:] = u
         d = noise[:, k // ratio, :].T
         if rec_every > 0 and k % rec_every == 0:
             row = k // rec_every
             Q[alive, row] = q.T[alive]
             QD[alive, row] = qd.T[alive]
-            TAU[alive, row] = u.T[alive]
+            TAU[alive, row] = ta.T[alive]
             D[alive, row] = d.T[alive]
             DG[alive, row] = dg.T[alive]
             if rec_cmd:
                 TAUC[alive, row] = tau.T[alive]
         if k == n_samples - 1:
             break
-        advance(q, qd, u + d)
+        advance(q, qd, u + d, u)
         with np.errstate(invalid="ignore"):
             ok = (np.abs(q) <= qmax) & (np.abs(qd) <= qdmax)
         newly = alive & ~ok.all(axis=0)

@@ -18,7 +18,7 @@ from . import stages
 from ..arms import _rbd as R
 from ..controllers.interface import EXPLICIT
 
-__all__ = ["_rk4", "_rk4_explicit", "_rk4_rigid"]
+__all__ = ["_rk4", "_rk4_explicit", "_rk4_rigid", "_rk4_elastic", "XE_ROWS"]
 
 
 @register_jitable(error_model="numpy")
@@ -66,13 +66,18 @@ def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
 def _make_rk4(plant, name: str):
     """The RK4 step around one ``plant`` function, named ``name`` (a module attribute:
     the kernels' disk cache pickles it by name)."""
-    def rk4(pa, mdh, n, q, qd, u, h, substeps, K, W, M, Z, lanes, fr, pf):
+    def rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, lanes, fr, pf):
         """``substeps`` classical RK4 steps of the plant on ``lanes`` with the torque ``u``
-        held; ``K`` (8 + 2, n, lanes) is scratch: k1..k4 of q and qd, the stage state.
+        held; ``K`` (8 + 3, n, lanes) is scratch: k1..k4 of q and qd, the stage state and
+        the stage torque.  With a motor envelope in ``fr`` (``stages.ENV``), the stage
+        torque is ``u + (clip(ta) - ta)``: the drive's output ``ta`` (held in ``u`` with the
+        disturbance) within the envelope at the stage's speed (``stages.envelope_clip``);
+        without, ``u``.
 
         The four stages of all substeps are one loop with a run-time trip count around one
         call of the dynamics, so that the compiler inlines it once (not four times: the
         kernels compile several times faster, and run as fast)."""
+        env = fr.shape[0] > stages.ENV
         for it in range(4 * substeps):
             stage = it % 4
             if stage == 0:
@@ -86,7 +91,16 @@ def _make_rk4(plant, name: str):
                     for c in lanes:
                         K[8, i, c] = q[i, c] + f * K[stage - 1, i, c]
                         K[9, i, c] = qd[i, c] + f * K[4 + stage - 1, i, c]
-            plant(pa, mdh, n, K[8], K[9], u, K[4 + stage], Z, M, W, lanes, fr, pf)
+            if env:
+                for i in range(n):
+                    for c in lanes:
+                        K[10, i, c] = u[i, c] + (stages.envelope_clip(
+                            fr, n, i, ta[i, c], K[9, i, c]) - ta[i, c])
+            else:
+                for i in range(n):
+                    for c in lanes:
+                        K[10, i, c] = u[i, c]
+            plant(pa, mdh, n, K[8], K[9], K[10], K[4 + stage], Z, M, W, lanes, fr, pf)
             for i in range(n):
                 for c in lanes:
                     K[stage, i, c] = K[9, i, c]
@@ -106,3 +120,73 @@ def _make_rk4(plant, name: str):
 _rk4 = _make_rk4(_plant, "_rk4")
 _rk4_explicit = _make_rk4(_plant_explicit, "_rk4_explicit")
 _rk4_rigid = _make_rk4(_plant_rigid, "_rk4_rigid")
+
+
+#: rows of an elastic plant's motor block ``X``: theta, theta', k1..k4 of theta and of
+#: theta', the stage's theta and theta', the stage's spring torque
+XE_ROWS = 13
+
+
+def _make_rk4_elastic(plant, name: str):
+    """The RK4 step of the elastic-joint plant (``ltsmc.plant.transmission``) around one
+    link ``plant`` function, named ``name``."""
+    def rk4e(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, lanes, fr, pf, X):
+        """``substeps`` classical RK4 steps of link and motor on ``lanes``: ``q, qd`` the
+        link, ``X[0], X[1]`` the motor (theta, theta', link side), the drive's output
+        ``ta`` and ``u`` (= ``ta`` + the disturbance) held; ``X`` (:data:`XE_ROWS`, n,
+        lanes) holds the motor's stages, ``K`` the link's as in the rigid step.  The
+        transmission ``(K, D, J)`` is the last ``3 n`` entries of ``fr``, the motor
+        envelope before it (``stages.ENV``; always there with a transmission, unbounded
+        on a drive without one), acting at the motor's stage speed.  The link sees the
+        spring and damper torque plus the disturbance (``u - ta``), the motor the drive's
+        torque minus the spring's."""
+        o = fr.shape[0] - 3 * n
+        for it in range(4 * substeps):
+            stage = it % 4
+            if stage == 0:
+                for i in range(n):
+                    for c in lanes:
+                        K[8, i, c] = q[i, c]
+                        K[9, i, c] = qd[i, c]
+                        X[10, i, c] = X[0, i, c]
+                        X[11, i, c] = X[1, i, c]
+            else:
+                f = 0.5 * h if stage < 3 else h
+                for i in range(n):
+                    for c in lanes:
+                        K[8, i, c] = q[i, c] + f * K[stage - 1, i, c]
+                        K[9, i, c] = qd[i, c] + f * K[4 + stage - 1, i, c]
+                        X[10, i, c] = X[0, i, c] + f * X[2 + stage - 1, i, c]
+                        X[11, i, c] = X[1, i, c] + f * X[6 + stage - 1, i, c]
+            for i in range(n):
+                for c in lanes:
+                    X[12, i, c] = fr[o + i] * (X[10, i, c] - K[8, i, c]) \
+                        + fr[o + n + i] * (X[11, i, c] - K[9, i, c])
+                    K[10, i, c] = X[12, i, c] + (u[i, c] - ta[i, c])
+            for i in range(n):
+                for c in lanes:
+                    X[6 + stage, i, c] = (stages.envelope_clip(
+                        fr, n, i, ta[i, c], X[11, i, c]) - X[12, i, c]) / fr[o + 2 * n + i]
+            plant(pa, mdh, n, K[8], K[9], K[10], K[4 + stage], Z, M, W, lanes, fr, pf)
+            for i in range(n):
+                for c in lanes:
+                    K[stage, i, c] = K[9, i, c]
+                    X[2 + stage, i, c] = X[11, i, c]
+            if stage == 3:
+                for i in range(n):
+                    for c in lanes:
+                        q[i, c] = q[i, c] + h / 6.0 * (K[0, i, c] + 2.0 * K[1, i, c]
+                                                        + 2.0 * K[2, i, c] + K[3, i, c])
+                        qd[i, c] = qd[i, c] + h / 6.0 * (K[4, i, c] + 2.0 * K[5, i, c]
+                                                          + 2.0 * K[6, i, c] + K[7, i, c])
+                        X[0, i, c] = X[0, i, c] + h / 6.0 * (X[2, i, c] + 2.0 * X[3, i, c]
+                                                              + 2.0 * X[4, i, c] + X[5, i, c])
+                        X[1, i, c] = X[1, i, c] + h / 6.0 * (X[6, i, c] + 2.0 * X[7, i, c]
+                                                              + 2.0 * X[8, i, c] + X[9, i, c])
+
+    rk4e.__qualname__ = rk4e.__name__ = name
+    return register_jitable(error_model="numpy")(rk4e)
+
+
+#: RK4 of the elastic-joint plant around an arm's dynamics (numpy and the plant unit)
+_rk4_elastic = _make_rk4_elastic(_plant_rigid, "_rk4_elastic")

@@ -26,6 +26,7 @@ from ..plant.uncertainty import Uncertainty
 if TYPE_CHECKING:
     from ..records.metrics import StepMetrics
     from ..plant.friction import JointFriction
+    from ..plant.transmission import Transmission
 
 __all__ = ["simulate", "simulate_metrics", "SimulationError"]
 
@@ -106,6 +107,7 @@ def simulate(
     sensor: "Sensor | None" = None,
     spectra: bool = True,
     lanes: int | None = None,
+    transmission: "Transmission | None" = None,
 ) -> Trajectory:
     """Simulate a batch of closed-loop runs (spec §3).
 
@@ -151,6 +153,10 @@ def simulate(
     sensor
         Encoders, velocity estimate, its filter and the command's delay
         (:class:`ltsmc.plant.sensors.Sensor`; default: exact q and qd, no delay).
+    transmission
+        Elastic joints of a generic arm's plant (:class:`ltsmc.plant.transmission.
+        Transmission`: Spong's model, a motor behind a spring on every joint; default:
+        rigid); ``q`` records the links.
     spectra
         False: the fast engine leaves ``hf_power`` (a spectrum of every run's full-rate
         torque) NaN and keeps no full-rate torque for it; every other metric is the
@@ -193,7 +199,7 @@ def simulate(
         runs=runs, uncertainty=uncertainty, record_every=record_every,
         engine_name=engine_name, q_max=q_max, qd_max=qd_max, info=info, threads=threads,
         measurement=measurement, want_metrics=metrics, actuator=actuator, friction=friction,
-        sensor=sensor, spectra=spectra, lanes=lanes)
+        sensor=sensor, spectra=spectra, lanes=lanes, transmission=transmission)
     _raise_failures(traj.info.pop("fail"), traj.runs, control_dt, q_max, qd_max)
     traj.metrics = m
     return traj
@@ -224,6 +230,7 @@ def simulate_metrics(
     sensor: "Sensor | None" = None,
     name: str | None = None,
     lanes: int | None = None,
+    transmission: "Transmission | None" = None,
 ) -> "StepMetrics":
     """Like :func:`simulate`, but keep only the metrics (no trajectory is materialised).
 
@@ -244,7 +251,8 @@ def simulate_metrics(
         runs=runs, uncertainty=uncertainty, record_every=1, engine_name=engine_name,
         q_max=q_max, qd_max=qd_max, info=None if name is None else {"scenario_name": name},
         threads=threads, measurement=measurement, want_metrics=True, trajectory_wanted=False,
-        gains=gains, actuator=actuator, friction=friction, sensor=sensor, lanes=lanes)
+        gains=gains, actuator=actuator, friction=friction, sensor=sensor, lanes=lanes,
+        transmission=transmission)
     if raise_on_failure:
         runs_arr = np.asarray(list(runs) if runs is not None else range(batch))
         _raise_failures(fail, runs_arr, control_dt, q_max, qd_max)

@@ -55,6 +55,36 @@ def actuate(mode, C, A, lim, step, alpha, vmax, W, first, l, SAT):
         A[i, l] = r
 
 
+#: where the motor envelope starts in the plant's friction vector ``fr`` (``(on, B0..B2,
+#: Tc0..Tc2, v_c)`` before it: ``ltsmc.plant.friction``); a vector no longer than this has
+#: no envelope
+ENV = 8
+
+
+@register_jitable(error_model="numpy")
+def envelope_clip(fr, n, i, t, w):
+    """Joint ``i``'s drive output ``t`` within its motor envelope at the speed ``w``
+    (``ltsmc.plant.actuators``): ``clip(t, -T_s - b w, T_s - b w)`` with ``T_s = fr[ENV +
+    i]``, ``b = T_s / w0 = fr[ENV + n + i]``; ``t`` itself, exactly, where it does not
+    bind.  The plant's RK4 stages and the sample's record both use it."""
+    ts = fr[ENV + i]
+    bw = fr[ENV + n + i] * w
+    return np.minimum(np.maximum(t, -ts - bw), ts - bw)
+
+
+@register_jitable(error_model="numpy")
+def envelope(fr, ta, W, EA, SAT, n, l):
+    """The torque the motor envelope lets through at the sample's start: ``EA[:, l]``
+    from the drive's output ``ta[:, l]`` at the joint speeds ``W[:, l]``; where it cuts,
+    ``SAT[:, l]`` takes the side it cut from (+1 above, -1 below), as for the other
+    limits (``Context.sat``)."""
+    for i in range(n):
+        e = envelope_clip(fr, n, i, ta[i, l], W[i, l])
+        EA[i, l] = e
+        cut = np.sign(ta[i, l] - e)
+        SAT[i, l] = cut + (cut == 0.0) * SAT[i, l]
+
+
 @register_jitable(error_model="numpy")
 def sense(mode, q, qd, nz, qm, qdm, qddm, qprev, vf, qstep, par, dt, first, n, l):
     """What the controller measures (``ltsmc.plant.sensors``, mode bits QUANT 1, DIFF 2, FILTER

@@ -26,9 +26,9 @@ import numpy as np
 from ..util.validation import ParameterError, per_joint
 
 __all__ = ["Actuator", "PUMA560_PEAK_TORQUE", "PUMA560_TORQUE_SOURCE", "PUMA560_SPEED_LIMIT",
-           "PUMA560_SPEED_SOURCE", "SAT", "RATE", "LAG", "SPEED"]
+           "PUMA560_SPEED_SOURCE", "SAT", "RATE", "LAG", "SPEED", "ENVELOPE"]
 
-SAT, RATE, LAG, SPEED = 1, 2, 4, 8      # bits of Actuator.mode()
+SAT, RATE, LAG, SPEED, ENVELOPE = 1, 2, 4, 8, 16      # bits of Actuator.mode()
 
 #: Maximum joint torques of the PUMA 560, joints 1-3 (N m); joints 4-6 (24.2 / 20.1 / 21.3
 #: N m) are the ``effort`` of the arm file ``puma560-6``.  ``torque_limit = "puma560"`` (or
@@ -89,13 +89,20 @@ class Actuator:
     limit (rad/s, the speed at which the torque-speed line reaches zero) of ``joints``
     drives (each a number for all joints or one per joint); an infinite limit, infinite
     rate, zero lag or infinite speed means that stage is absent.  A speed limit needs the
-    torque limit of its joint (the stall torque its line starts from)."""
+    torque limit of its joint (the stall torque its line starts from).
+
+    ``no_load_speed`` (rad/s) and ``stall_torque`` (N m, default: the torque limit) declare
+    the motor envelope instead of the speed limit (the module's docstring): the motor's
+    no-load speed and stall torque at the joint; the torque limit is its peak (current
+    limit), needed on every joint with a finite no-load speed."""
 
     torque_limit: tuple[float, ...] | float | str = math.inf
     rate_limit: tuple[float, ...] | float = math.inf
     lag: tuple[float, ...] | float = 0.0
     joints: int = 3
     speed_limit: tuple[float, ...] | float | str = math.inf
+    no_load_speed: tuple[float, ...] | float = math.inf
+    stall_torque: tuple[float, ...] | float | None = None
 
     def __post_init__(self) -> None:
         n = self.joints
@@ -121,6 +128,26 @@ class Actuator:
                 raise ParameterError("actuator.speed_limit", f"joint {i + 1}: needs a "
                                      "finite actuator.torque_limit (the stall torque its "
                                      "torque-speed line starts from)", list(v))
+        w0 = per_joint("actuator.no_load_speed", self.no_load_speed, _positive_or_inf, n=n)
+        object.__setattr__(self, "no_load_speed", w0)
+        on = [math.isfinite(x) for x in w0]
+        if self.stall_torque is not None and not any(on):
+            raise ParameterError("actuator.stall_torque", "needs actuator.no_load_speed "
+                                 "(the motor envelope it belongs to)", self.stall_torque)
+        ts = per_joint("actuator.stall_torque", self.torque_limit if self.stall_torque is None
+                       else self.stall_torque, _positive_or_inf, n=n)
+        object.__setattr__(self, "stall_torque", ts)
+        if any(on):
+            if any(math.isfinite(x) for x in v):
+                raise ParameterError("actuator.no_load_speed", "give a speed_limit (the "
+                                     "torque-speed line held over the sample) or the motor "
+                                     "envelope (no_load_speed, stall_torque), not both",
+                                     list(w0))
+            for i, (o, lim, t) in enumerate(zip(on, self.torque_limit, ts)):
+                if o and not (math.isfinite(lim) and math.isfinite(t)):
+                    raise ParameterError("actuator.no_load_speed", f"joint {i + 1}: needs "
+                                         "a finite actuator.torque_limit (the motor's peak) "
+                                         "and stall_torque", list(w0))
 
     def mode(self) -> int:
         """Which stages are present (bits SAT, RATE, LAG)."""
@@ -133,7 +160,21 @@ class Actuator:
             m |= LAG
         if any(math.isfinite(x) for x in self.speed_limit):
             m |= SPEED
+        if any(math.isfinite(x) for x in self.no_load_speed):
+            m |= ENVELOPE
         return m
+
+    def envelope(self) -> np.ndarray:
+        """The motor envelope as the plant reads it: ``(T_s per joint, T_s / w0 per
+        joint)``, its bounds at speed ``w`` being ``-T_s - (T_s / w0) w`` and ``T_s - (T_s /
+        w0) w`` (a joint without one: an infinite stall torque and slope 0, bounds it never
+        reaches), or an empty array when no joint has one."""
+        if not self.mode() & ENVELOPE:
+            return np.zeros(0)
+        on = [math.isfinite(w) for w in self.no_load_speed]
+        ts = [t if o else math.inf for t, o in zip(self.stall_torque, on)]
+        b = [t / w if o else 0.0 for t, w, o in zip(self.stall_torque, self.no_load_speed, on)]
+        return np.array([*ts, *b], dtype=np.float64)
 
     def arrays(self, dt: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(mode, limit, max change per sample, lag factor 1 - exp(-dt/T), speed

@@ -23,9 +23,12 @@ import numpy as np
 
 from ..util.validation import ParameterError, nonneg, per_joint, positive
 
-__all__ = ["JointFriction", "CORKE_PUMA560", "NO_FRICTION"]
+__all__ = ["JointFriction", "CORKE_PUMA560", "NO_FRICTION", "PUMA560_GEAR_RATIO"]
 
 _G = (-62.6111, 107.815, -53.7063)
+#: the PUMA 560's gear ratios, joints 1-3 (Corke's data set, as the arm file puma560-6):
+#: motor turns per joint turn, signed
+PUMA560_GEAR_RATIO = _G
 _B_MOTOR = (1.48e-3, 0.817e-3, 1.38e-3)
 _TC_MOTOR = ((0.395, -0.435), (0.126, -0.071), (0.132, -0.105))
 #: Corke's PUMA 560 friction (joints 1-3) at the joint side: (viscous N m s/rad, Coulomb N m)

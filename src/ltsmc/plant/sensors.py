@@ -42,6 +42,13 @@ its velocity error is of order ``L^(1/2) eps^(1/2)`` for a measurement error ``e
 (first order; ``L^(1/3) eps^(2/3)`` for the second), against ``eps / h`` for the
 difference.
 
+**Where the encoder sits** (``encoder_side``): on the joint (``"link"``, the default) or on
+the motor shaft (``"motor"``), as on the PUMA.  A motor-side encoder of ``encoder_counts``
+counts per *motor* revolution resolves ``2 pi / (counts |G|)`` at the joint (``G`` the
+gear ratio: the arm file's, or the transmission's); on an arm with elastic joints
+(``ltsmc.plant.transmission``) it measures the motor, ``theta`` (its angle over ``G``),
+not the link, and the controller sees the motor's position and speed.
+
 A stage that is absent is skipped, not evaluated as an identity, so a scenario without
 ``[sensor]`` computes exactly what it did before (the golden trajectories).
 """
@@ -55,9 +62,9 @@ import numpy as np
 
 from ..util.validation import MAX_DELAY, ParameterError, per_joint, whole_samples
 
-__all__ = ["Sensor", "QUANT", "DIFF", "FILTER", "LEVANT", "LEVANT2", "MAX_DELAY"]
+__all__ = ["Sensor", "QUANT", "DIFF", "FILTER", "LEVANT", "LEVANT2", "MOTOR", "MAX_DELAY"]
 
-QUANT, DIFF, FILTER, LEVANT, LEVANT2 = 1, 2, 4, 8, 16   # bits of Sensor.mode()
+QUANT, DIFF, FILTER, LEVANT, LEVANT2, MOTOR = 1, 2, 4, 8, 16, 32  # bits of Sensor.mode()
 #: Levant's gains of the first- and second-order differentiators (non-recursive form)
 LEVANT_GAINS = {1: (1.5, 1.1), 2: (2.0, 1.5 * math.sqrt(2.0), 1.1)}
 VELOCITIES = ("exact", "difference", "levant")
@@ -108,6 +115,9 @@ class Sensor:
         Cut-off of the first-order low-pass on the velocity estimate, Hz (0: none).
     delay
         Whole control samples between measuring and applying the torque (0 to 1000).
+    encoder_side
+        ``"link"`` (the encoder on the joint) or ``"motor"`` (on the motor shaft: counts
+        per motor revolution, and the motor's angle on an elastic joint).
     """
 
     encoder_counts: tuple[float, ...] | float | None = None
@@ -117,9 +127,13 @@ class Sensor:
     joints: int = 3
     velocity_lipschitz: tuple[float, ...] | float | None = None
     velocity_order: int = 1
+    encoder_side: str = "link"
 
     def __post_init__(self) -> None:
         n = self.joints
+        if self.encoder_side not in ("link", "motor"):
+            raise ParameterError("sensor.encoder_side", 'must be "link" or "motor"',
+                                 self.encoder_side)
         if self.encoder_counts is not None:
             object.__setattr__(self, "encoder_counts", per_joint(
                 "sensor.encoder_counts", self.encoder_counts, _counts, n=n))
@@ -153,16 +167,25 @@ class Sensor:
             m |= FILTER
         if self.velocity == "levant":
             m |= LEVANT if self.velocity_order == 1 else LEVANT2
+        if self.encoder_side == "motor":
+            m |= MOTOR
         return m
 
-    def arrays(self, dt: float) -> tuple[int, np.ndarray, np.ndarray, int]:
+    def arrays(self, dt: float, gear=None) -> tuple[int, np.ndarray, np.ndarray, int]:
         """``(mode, quantisation step per joint, par, delay)`` for the loops: ``par (4 n)``
         the filter factor a per joint (a joint without a filter has ``a = 1``, and the
         filter skips it), then the differentiator's coefficients per joint, ``c_j L^((j +
-        1) / (order + 1))`` for Levant's gains ``c_j`` (zeros without it)."""
+        1) / (order + 1))`` for Levant's gains ``c_j`` (zeros without it).  ``gear``: the
+        gear ratio per joint, which divides a motor-side encoder's step (needed then)."""
         n = self.joints
         step = (np.full(n, 1.0) if self.encoder_counts is None else
                 np.array([2.0 * math.pi / c for c in self.encoder_counts]))
+        if self.encoder_side == "motor" and self.encoder_counts is not None:
+            if gear is None:
+                raise ParameterError("sensor.encoder_side", '"motor" needs the gear ratios '
+                                     "of the arm (its arm file's gear_ratio per link)",
+                                     self.encoder_side)
+            step = step / np.abs(np.asarray(gear, dtype=np.float64))
         a = np.array([1.0 - math.exp(-2.0 * math.pi * f * dt) if f > 0 else 1.0
                       for f in self.velocity_cutoff])
         coef = np.zeros((3, n))
@@ -181,4 +204,6 @@ class Sensor:
         if self.velocity == "levant":
             out["velocity_lipschitz"] = list(self.velocity_lipschitz)
             out["velocity_order"] = self.velocity_order
+        if self.encoder_side != "link":
+            out["encoder_side"] = self.encoder_side
         return out

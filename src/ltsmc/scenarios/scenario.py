@@ -23,6 +23,7 @@ from ..plant.sensors import Sensor
 from ..controllers import Controller, registry
 from ..plant.disturbances import Disturbance, MeasurementNoise
 from ..plant.friction import JointFriction
+from ..plant.transmission import Transmission
 from ..records.metrics import StepMetrics
 from ..models import Puma560
 from ..plant.references import Reference
@@ -30,9 +31,9 @@ from ..engine.inputs import n_samples_for
 from ..engine.run import simulate, simulate_metrics
 from ..records.trajectory import Trajectory
 from ..plant.uncertainty import Uncertainty
-from .tables import (_actuator, _arm, _build, _check_keys, _constants,
-                              _dataclass_table, _disturbance, _friction, _measurement,
-                              _reference, _sensor, _table, _uncertainty)
+from .tables import (_actuator, _arm, _build, _check_keys, _constants, _dataclass_table,
+                     _disturbance, _friction, _measurement, _reference, _sensor, _table,
+                     _transmission, _uncertainty)
 
 __all__ = ["Scenario", "Simulation", "load_scenario", "parse_scenario", "shipped_scenarios",
            "shipped_scenario_path", "resolve_scenario_arg"]
@@ -75,6 +76,7 @@ class Scenario:
     actuator: Actuator | None = None
     friction: JointFriction | None = None
     sensor: Sensor | None = None
+    transmission: Transmission | None = None
 
     def setup(self) -> dict[str, Any]:
         """What this scenario gives :func:`ltsmc.simulate` and
@@ -85,7 +87,8 @@ class Scenario:
                     disturbance=self.disturbance, plant=self.plant, duration=s.duration,
                     control_dt=s.control_dt, substeps=s.substeps, batch=s.batch, seed=s.seed,
                     uncertainty=self.uncertainty, measurement=self.measurement,
-                    actuator=self.actuator, friction=self.friction, sensor=self.sensor)
+                    actuator=self.actuator, friction=self.friction, sensor=self.sensor,
+                    transmission=self.transmission)
 
     def run(self, runs: list[int] | None = None, engine_name: str = "fast",
             record_every: int | None = None, threads: int | None = None,
@@ -320,6 +323,7 @@ def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenari
     sim = _simulation(_table(data, "simulation", ""))
     robot = dict(_table(data, "robot", ""))
     fric, fric_resolved = _friction(robot.pop("friction", None))
+    trans_table = robot.pop("transmission", None)
     if "urdf" not in robot and robot.get("arm", "puma560") in ("puma560", "puma560-akb"):
         plant, robot_resolved = _constants("robot", {k: v for k, v in robot.items()
                                                      if k != "arm"})
@@ -331,8 +335,9 @@ def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenari
             raise ParameterError("robot.friction", "is for the PUMA 560 model; a generic "
                                  "arm's friction is in its arm file (viscous, coulomb per "
                                  "link)", show_value=False)
-    if fric_resolved:
-        robot_resolved = {**robot_resolved, "friction": fric_resolved}
+    trans, trans_resolved = _transmission(trans_table, plant)
+    robot_resolved = {**robot_resolved, **{k: v for k, v in (
+        ("friction", fric_resolved), ("transmission", trans_resolved)) if v}}
     reference, ref_resolved = _reference(_table(data, "reference", ""), n_joints)
     sen, sen_resolved = _sensor(_table(data, "sensor", ""), n_joints)
     ctrl, ctrl_resolved = _controller(_table(data, "controller", ""), reference, plant,
@@ -358,7 +363,7 @@ def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenari
     from ..engine.inputs import checked_sensor
     ctrl.check_sensor(checked_sensor(sen, n_joints, meas))
     return Scenario(name, sim, plant, reference, ctrl, dist, unc, resolved, meas, base_dir,
-                    act, fric, sen)
+                    act, fric, sen, trans)
 
 
 def load_scenario(path: str | Path) -> Scenario:

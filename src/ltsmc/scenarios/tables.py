@@ -116,6 +116,31 @@ def _friction(t: Any) -> tuple[JointFriction | None, dict]:
     return fr, dict(t)
 
 
+def _transmission(t: Any, plant: Any):
+    """``[robot.transmission]``: elastic joints (``ltsmc.plant.transmission``):
+    ``stiffness`` (N m/rad, needed), ``damping`` (N m s/rad), ``motor_inertia`` (kg m², at
+    the motor; default: the arm file's armature) and ``gear_ratio`` (default: the arm
+    file's), each a number or a list per joint."""
+    from ..plant.transmission import Transmission
+    if t is None:
+        return None, {}
+    if not isinstance(t, dict):
+        raise ParameterError("robot.transmission", "must be a table", t)
+    keys = ("stiffness", "damping", "motor_inertia", "gear_ratio")
+    _check_keys("robot.transmission", t, set(keys))
+    if "stiffness" not in t:
+        raise ParameterError("robot.transmission.stiffness", "is needed (N m/rad per joint, "
+                             "at the link side)", show_value=False)
+    from ..arms import Arm
+    if not isinstance(plant, Arm):
+        raise ParameterError("robot.transmission", "is for an arm (an arm file or a URDF): "
+                             "the paper's explicit PUMA model holds its motor inertias in "
+                             'its lumped constants; use arm = "puma560-6"', show_value=False)
+    tr = Transmission(joints=plant.n, **{k: t[k] for k in keys if k in t})
+    tr.vector(plant)              # a joint without a motor inertia is named here
+    return tr, dict(t)
+
+
 def _from_arm(kw: dict, key: str, plant: Any, field: str, puma: tuple) -> None:
     """``actuator.<key> = "arm"``: the plant's own values, its arm file's ``field`` per
     link (or ``puma`` on the paper's explicit PUMA model), in place."""
@@ -137,14 +162,19 @@ def _actuator(t: dict, plant: Any) -> tuple[Actuator | None, dict]:
     plant's own peak torques, i.e. its arm file's ``effort`` per link or the PUMA's, or
     ``"puma560"``), ``rate_limit`` (N m/s), ``lag`` (s), ``speed_limit`` (rad/s: a number,
     a list of n, ``"arm"`` for the arm file's ``velocity`` per link or the PUMA's figures,
-    or ``"puma560"``); absent keys are ideal."""
+    or ``"puma560"``), or instead of it the motor envelope: ``no_load_speed`` (rad/s, as
+    ``speed_limit``, ``"arm"`` included) and ``stall_torque`` (N m; default the torque
+    limit); absent keys are ideal."""
     if not t:
         return None, {}
-    _check_keys("actuator", t, {"torque_limit", "rate_limit", "lag", "speed_limit"})
+    keys = ("torque_limit", "rate_limit", "lag", "speed_limit", "no_load_speed",
+            "stall_torque")
+    _check_keys("actuator", t, set(keys))
     n_joints = getattr(plant, "n", 3)
-    kw = {k: t[k] for k in ("torque_limit", "rate_limit", "lag", "speed_limit") if k in t}
+    kw = {k: t[k] for k in keys if k in t}
     _from_arm(kw, "torque_limit", plant, "effort", PUMA560_PEAK_TORQUE)
     _from_arm(kw, "speed_limit", plant, "velocity", PUMA560_SPEED_LIMIT)
+    _from_arm(kw, "no_load_speed", plant, "velocity", PUMA560_SPEED_LIMIT)
     try:
         act = Actuator(joints=n_joints, **kw)
     except ParameterError as err:
@@ -253,13 +283,14 @@ def _uncertainty(t: dict) -> tuple[Uncertainty, dict]:
 def _sensor(t: dict, n_joints: int = 3):
     """``[sensor]``: ``encoder_counts`` (per joint revolution), ``velocity = "exact" |
     "difference" | "levant"`` (with ``velocity_lipschitz`` per joint and
-    ``velocity_order``), ``velocity_cutoff`` (Hz, 0: none), ``delay`` (samples); absent:
-    exact and immediate (``ltsmc.plant.sensors``)."""
+    ``velocity_order``), ``velocity_cutoff`` (Hz, 0: none), ``delay`` (samples),
+    ``encoder_side = "link" | "motor"``; absent: exact and immediate
+    (``ltsmc.plant.sensors``)."""
     from ..plant.sensors import Sensor
     if not t:
         return None, {}
     keys = ("encoder_counts", "velocity", "velocity_cutoff", "delay", "velocity_lipschitz",
-            "velocity_order")
+            "velocity_order", "encoder_side")
     _check_keys("sensor", t, set(keys))
     sen = Sensor(joints=n_joints, **{k: t[k] for k in keys if k in t})
     return sen, sen.describe()
