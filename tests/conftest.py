@@ -1,5 +1,14 @@
+import os
+
 import numpy as np
 import pytest
+
+# One block width for every batch of the suite (ltsmc.engine.blocks.block_width): results do
+# not depend on it (tests/test_split_engine.py runs a batch at 64 against the default), and
+# one set of compiled units then serves every test instead of one per width (an empty
+# cache compiled each arm's core, plant, model and laws twice).  Set before any worker or
+# child process starts, so that they inherit it.
+os.environ.setdefault("LTSMC_LANES", "16")
 
 from ltsmc.models import Puma560, Puma560Constants
 

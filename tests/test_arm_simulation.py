@@ -194,12 +194,13 @@ def test_a_study_runs_on_a_generic_arm(tmp_path):
 
 
 def test_blocks_of_runs_equal_the_reference_and_single_runs():
-    """LANES + 6 runs span two blocks of the lane-blocked kernel (a full one and a partial
-    6): every run, each with its own disturbance, equals the numpy loop's and the same run
-    simulated alone, to the bit (lanes do not depend on their block or its width)."""
-    from ltsmc.engine.compiled import LANES
+    """A block's width + 6 runs span two blocks of the lane-blocked kernel (a full one and
+    a partial 6): every run, each with its own disturbance, equals the numpy loop's and the
+    same run simulated alone, to the bit (lanes do not depend on their block or its
+    width)."""
+    from ltsmc.engine.blocks import block_width
     arm = arms.load("puma560-6")
-    runs = LANES + 6
+    runs = block_width(1000) + 6
     ref = Step(initial=tuple(np.mean(arm.qlim, axis=1)), final=tuple(np.mean(arm.qlim, axis=1)
                                                                      + 0.2), joints=arm.n)
     kw = dict(duration=0.05, disturbance=NOISE, reference=ref, seed=5)

@@ -42,12 +42,21 @@ def test_one_core_serves_a_plant_with_and_without_friction():
     assert not np.array_equal(plain.q, rough.q)
 
 
-def test_a_batch_of_at_most_32_runs_runs_in_16_lane_blocks_with_the_same_bits():
+def test_a_batch_of_at_most_32_runs_runs_in_16_lane_blocks_with_the_same_bits(monkeypatch):
     """Small batches run in narrow blocks (a block computes all its lanes); the runs are
-    the same to the bit as in 64-lane blocks."""
+    the same to the bit as in 64-lane blocks.  $LTSMC_LANES fixes one width for all (the
+    suite's 16), and a bad one names the choices."""
     from ltsmc.engine import blocks
+    from ltsmc.util.validation import ParameterError
+    monkeypatch.delenv(blocks.WIDTH_ENV, raising=False)
     assert blocks.block_width(1) == blocks.block_width(32) == 16
     assert blocks.block_width(33) == 64
+    monkeypatch.setenv(blocks.WIDTH_ENV, "8")
+    assert blocks.block_width(1) == blocks.block_width(1000) == 8
+    monkeypatch.setenv(blocks.WIDTH_ENV, "12")
+    with pytest.raises(ParameterError, match="LTSMC_LANES.*8, 16, 32, 64"):
+        blocks.block_width(1)
+    monkeypatch.delenv(blocks.WIDTH_ENV)
     sc = _short("paper-smc-noise", **{"simulation.batch": 3})
     narrow = sc.run(record_every=1)
     wide = sc.run(record_every=1, lanes=64)

@@ -20,13 +20,28 @@ NARROW = 16            # the block of a small batch (at most SMALL_BATCH runs)
 SMALL_BATCH = 32
 
 
+#: the environment variable that fixes the default block width for every batch (one of
+#: WIDTHS): one set of compiled units then serves small and large batches alike (the test
+#: suite sets 16); results do not depend on it
+WIDTH_ENV = "LTSMC_LANES"
+
+
 def block_width(n_runs: int) -> int:
     """The block width of a batch of ``n_runs`` when the caller names none: a block
     computes all its lanes however few runs it holds, so a small batch runs in blocks of
     :data:`NARROW` (measured on the paper's SMC, one thread, 2.0 GHz EPYC: 0.32 us per
     run-step at 16 lanes against 0.23 us at 64, so one run costs 5.2 us per step instead
     of 15 us, and 32 runs fill two 16-lane blocks, one per core), a larger one in blocks of
-    :data:`LANES`.  Results do not depend on it."""
+    :data:`LANES`; ``$LTSMC_LANES`` (:data:`WIDTH_ENV`), when set, for every batch.
+    Results do not depend on it."""
+    import os
+    fixed = os.environ.get(WIDTH_ENV)
+    if fixed:
+        if fixed not in {str(w) for w in WIDTHS}:
+            from ..util.validation import ParameterError
+            raise ParameterError(WIDTH_ENV, "must be one of " + ", ".join(
+                str(w) for w in WIDTHS) + " (runs per block of the compiled engine)", fixed)
+        return int(fixed)
     return NARROW if n_runs <= SMALL_BATCH else LANES
 
 
