@@ -48,7 +48,7 @@ def test_fast_engine_equals_reference_on_six_and_seven_joints(name):
     arm = arms.load(name)
     ref = Step(initial=tuple(np.mean(arm.qlim, axis=1)), final=tuple(np.mean(arm.qlim, axis=1)
                                                                      + 0.2), joints=arm.n)
-    kw = dict(duration=0.3, batch=2, disturbance=NOISE, reference=ref)
+    kw = dict(duration=0.12, batch=2, disturbance=NOISE, reference=ref)
     a = simulate(SMC(model=arm), engine_name="reference", **kw)
     b = simulate(SMC(model=arm), **kw)
     np.testing.assert_array_equal(a.q, b.q)

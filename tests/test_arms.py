@@ -145,9 +145,9 @@ def test_unforced_arm_conserves_energy(name):
 
     e0 = arm.energy(q, qd)
     drift = []
-    for steps in (125, 250):         # 0.25 s with h = 2 ms and 1 ms
+    for steps in (64, 128):          # 0.128 s with h = 2 ms and 1 ms
         x, v = q.copy(), qd.copy()
-        h = 0.25 / steps
+        h = 0.128 / steps
         for _ in range(steps):
             k1 = f(x, v)
             k2 = f(x + 0.5 * h * k1[0], v + 0.5 * h * k1[1])

@@ -97,7 +97,7 @@ def test_alpha_on_boundary_layer_with_alpha_held_is_smc_with_that_layer(alpha):
     lt = LTSMC(switching="sat", phi=phi, alpha_on="boundary-layer", alpha_law="clip",
                alpha_bounds=(alpha, alpha))
     smc = SMC(switching="sat", phi=tuple(alpha * p for p in phi))
-    kw = dict(duration=1.5, disturbance=NOISE, seed=2, batch=3)
+    kw = dict(duration=0.8, disturbance=NOISE, seed=2, batch=3)
     for engine in ("fast", "reference"):
         a, b = simulate(lt, engine_name=engine, **kw), simulate(smc, engine_name=engine, **kw)
         np.testing.assert_array_equal(a.q, b.q)

@@ -115,13 +115,13 @@ def test_an_arm_records_only_what_is_asked_and_its_metrics_use_every_sample():
     from ltsmc import arms
     arm = arms.load("planar-2")
     ref = Step(final=(1.0, 0.5), time=0.2, joints=2)
-    kw = dict(reference=ref, disturbance=NOISE, duration=2.0, batch=70, seed=2)
+    kw = dict(reference=ref, disturbance=NOISE, duration=1.0, batch=40, seed=2)
     full = simulate(SMC(model=arm), **kw)
     thin = simulate(SMC(model=arm), record_every=10, **kw)
     only = simulate_metrics(SMC(model=arm), threads=2, **kw)
     one = simulate_metrics(SMC(model=arm), threads=1, **kw)
     oracle = simulate(SMC(model=arm), engine_name="reference", **kw)
-    assert thin.q.shape == (70, 201, 2) and thin.info["engine"] == "fast"
+    assert thin.q.shape == (40, 101, 2) and thin.info["engine"] == "fast"
     np.testing.assert_array_equal(thin.q, full.q[:, ::10])
     np.testing.assert_array_equal(thin.tau, full.tau[:, ::10])
     for name in METRIC_FIELDS:

@@ -265,7 +265,10 @@ def test_levant_on_the_shipped_encoder_estimates_the_velocity_better_than_the_di
     assert np.all(np.abs(lev).max(0) < np.abs(low).max(0))
 
 
-@pytest.mark.parametrize("arm", ["puma", "planar-2", "puma560-6", "panda"])
+# both orders run on the default suite's arms (the differentiator is per joint); the 6- and
+# 7-joint arms compile a probe law each for it alone: -m slow
+@pytest.mark.parametrize("arm", ["puma", "planar-2", pytest.param("puma560-6", marks=pytest.mark.slow),
+                                 pytest.param("panda", marks=pytest.mark.slow)])
 def test_both_engines_agree_with_levants_differentiator(arm):
     from ltsmc.plant.references import Step
     from ltsmc.arms import load
