@@ -230,3 +230,32 @@ def test_a_spring_beyond_the_integrator_names_the_substeps_it_needs(geared):
                  engine_name="fused")
     with pytest.raises(ParameterError, match="sensor.encoder_side"):
         Sensor(encoder_side="shaft", joints=2)
+
+
+# ------------------------------------------------------- where chattering comes from
+def test_a_sign_law_chatters_at_the_transmissions_frequency_not_the_samples(tmp_path):
+    """Sign-SMC on planar-2 with geared motors (ltsmc.studies.chattering): rigid, S
+    switches at 1 / (2 dt), so halving dt doubles the frequency; behind springs of 32 and
+    64 Hz the limit cycle sits among the elastic arm's modes, moves by under 5 % when dt
+    halves, and doubles with the transmission frequency (four times the stiffness):
+    measured 34.7 / 35.2 and 71.1 / 71.4 Hz."""
+    from ltsmc.studies.chattering import chattering_study, sensitivities, write_chattering
+    text = open(arms.__path__[0] + "/shipped/planar-2.toml").read().replace(
+        'name = "planar-2"', 'name = "planar-2-geared"').replace(
+        "inertia = [0.0, 0.083, 0.083, 0.0, 0.0, 0.0]\n",
+        "inertia = [0.0, 0.083, 0.083, 0.0, 0.0, 0.0]\nmotor_inertia = 1e-3\ngear_ratio = 10.0\n")
+    path = tmp_path / "planar-2-geared.toml"
+    path.write_text(text)
+    rows, modes = chattering_study(str(path), (32.0, 64.0), (1e-3, 5e-4), duration=2.0)
+    for r in rows:
+        if math.isnan(r.f_transmission):
+            assert r.f_chatter == pytest.approx(0.5 / r.dt, rel=0.01), r
+        else:
+            m = modes[r.f_transmission]
+            assert 0.9 * min(m) < r.f_chatter < 1.1 * max(m), (r, m)
+    s = sensitivities(rows, 2)
+    assert s["rigid_dt"] == pytest.approx(2.0, rel=0.01)
+    assert s["elastic_dt"] < 0.05
+    assert 1.8 < s["sqrt_k_lo"] <= s["sqrt_k_hi"] < 2.3, s
+    paths = write_chattering(rows, modes, tmp_path / "out", "planar-2-geared", joints=2)
+    assert "moves by x2" in paths["md"].read_text() and paths["png"].stat().st_size > 1e4

@@ -124,6 +124,23 @@ def build_parser() -> argparse.ArgumentParser:
     from ..explore.command import add_parser as add_explore
     add_explore(sub)
 
+    ch = sub.add_parser(
+        "chatter", help="where a sign-SMC's chattering comes from: the sample or the "
+        "transmission",
+        description="Run a sign-SMC on an arm with geared motors, rigid and with elastic "
+                    "joints of several transmission frequencies, at two control samples; "
+                    "measure the dominant frequency of each joint's S and write "
+                    "chattering.csv/.json/.md/.png (ltsmc.studies.chattering).")
+    ch.add_argument("--arm", default="puma560-6", help="arm (its links need motor "
+                    "inertias; default puma560-6)")
+    ch.add_argument("--frequency", type=float, nargs="+", default=[8.0, 16.0, 32.0],
+                    metavar="HZ", help="transmission frequencies (default 8 16 32)")
+    ch.add_argument("--dt", type=float, nargs="+", default=[1e-3, 5e-4], metavar="S",
+                    help="control samples (default 0.001 0.0005)")
+    ch.add_argument("--duration", type=float, default=2.0, help="seconds per run")
+    ch.add_argument("--out", default="results/chattering", help="output folder")
+    ch.set_defaults(func=commands.cmd_chatter)
+
     wu = sub.add_parser(
         "warmup", help="compile the engine for the shipped arms (once per machine)",
         description="Compile the split engine's law-independent units (a core per arm "

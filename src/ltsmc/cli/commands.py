@@ -224,6 +224,27 @@ def cmd_study(args: argparse.Namespace) -> int:
     return EXIT_FAILED if rep["failed_runs"] else 0
 
 
+def cmd_chatter(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ..studies.chattering import chattering_study, write_chattering
+    for key, values in (("--frequency", args.frequency), ("--dt", args.dt)):
+        if not all(v > 0 for v in values):
+            raise ParameterError(key, "must be numbers > 0", values)
+    if not args.duration > 1.0:
+        raise ParameterError("--duration", "must be > 1 s (the last second is analysed)",
+                             args.duration)
+    bar = tqdm(total=len(args.dt) * (1 + len(args.frequency)), unit="run",
+               desc="chatter", file=sys.stderr, disable=None)
+    rows, modes = chattering_study(args.arm, tuple(args.frequency), tuple(args.dt),
+                                   args.duration, progress=lambda i, total: bar.update(1))
+    bar.close()
+    paths = write_chattering(rows, modes, args.out, args.arm)
+    print(paths["md"].read_text(encoding="utf-8"))
+    print(f"written: {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from ..bench import format_report, run_bench
     from ..bench.arm import format_arm_report, run_arm_bench
