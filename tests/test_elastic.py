@@ -154,11 +154,9 @@ def _elastic_case(name: str):
     if not all(ln.armature > 0 for ln in arm.description.links):
         arm = arms.Arm(replace(arm.description, links=tuple(
             replace(ln, armature=0.05, gear_ratio=50.0) for ln in arm.description.links)))
-    J = np.array([ln.armature for ln in arm.description.links])
-    K = 400.0 * J / J.min()                          # springs scaled with the rotors
-    tr = Transmission(stiffness=K.tolist(), damping=(0.2 * np.sqrt(K * J)).tolist(),
-                      joints=n)
+    from ltsmc.studies.chattering import springs_for
     q0 = np.zeros(n) if name != "panda" else np.array([0, 0, 0, -1.5, 0, 1.5, 0.0])
+    tr = springs_for(arm, 20.0, q0, 0.1)             # every joint's spring alone at 20 Hz
     ref = Step(initial=q0.tolist(), final=(q0 + 0.2).tolist(), joints=n, time=0.05)
     ctrl = SMC(model=arm, gain_units="acceleration", K=[10.0] * n, lam=[5.0] * n,
                phi=[1.0] * n)

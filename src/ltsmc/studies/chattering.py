@@ -28,8 +28,8 @@ import numpy as np
 
 from ..records.trajectory import atomic_write_text
 
-__all__ = ["ChatterRow", "chattering_study", "dominant_frequency", "transmission_frequency",
-           "transmission_modes", "write_chattering"]
+__all__ = ["ChatterRow", "chattering_study", "dominant_frequency", "springs_for",
+           "transmission_frequency", "transmission_modes", "write_chattering"]
 
 
 @dataclass(frozen=True)
@@ -93,7 +93,7 @@ def _link_mass(arm, q) -> np.ndarray:
     return arm.mass_matrix(q) - np.diag([ln.armature for ln in arm.description.links])
 
 
-def _springs_for(arm, f: float, q: np.ndarray, zeta: float):
+def springs_for(arm, f: float, q: np.ndarray, zeta: float):
     """The transmission whose every joint's mode is ``f`` Hz at ``q``, damped at the
     ratio ``zeta`` of the rotor on its spring."""
     from ..plant.transmission import Transmission
@@ -130,7 +130,7 @@ def chattering_study(arm_name: str = "puma560-6", frequencies=(8.0, 16.0, 32.0),
     rows: list[ChatterRow] = []
     all_modes: dict[float, list[float]] = {}
     for i, (f, dt) in enumerate(cases):
-        tr = None if math.isnan(f) else _springs_for(arm, f, q0, zeta)
+        tr = None if math.isnan(f) else springs_for(arm, f, q0, zeta)
         modes = np.array([]) if tr is None else transmission_modes(arm, tr, q0)
         if tr is not None:
             all_modes[float(f)] = modes.tolist()
