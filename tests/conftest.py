@@ -23,6 +23,32 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
 
 
+ONE_LINK = """name = "one-link"
+source = "a test arm: one link turning about a vertical axis (no gravity torque)"
+convention = "standard"
+gravity = [0.0, 0.0, -9.81]
+
+[[link]]
+name = "turn"
+a = 0.5
+mass = 2.0
+com = [-0.25, 0.0, 0.0]
+inertia = [0.01, 0.05, 0.05, 0.0, 0.0, 0.0]
+"""
+
+
+@pytest.fixture(scope="session")
+def one_link(tmp_path_factory):
+    """One joint of constant inertia M = 0.175 kg m^2 about a vertical axis (no gravity
+    torque): TDE's Mbar / M is its m_scale, a motor's closed forms hold on it."""
+    from ltsmc import arms
+    path = tmp_path_factory.mktemp("arm") / "one-link.toml"
+    path.write_text(ONE_LINK)
+    arm = arms.load(str(path))
+    assert arm.mass_matrix(np.zeros(1))[0, 0] == pytest.approx(0.175)
+    return arm
+
+
 def random_q(rng: np.random.Generator, n: int) -> np.ndarray:
     return rng.uniform(-np.pi, np.pi, size=(n, 3))
 

@@ -22,28 +22,7 @@ from ltsmc.plant.references import Step
 from ltsmc.scenarios.scenario import parse_scenario
 from ltsmc.util.validation import ParameterError
 
-ONE_LINK = """name = "one-link"
-source = "a test arm: one link turning about a vertical axis (no gravity torque)"
-convention = "standard"
-gravity = [0.0, 0.0, -9.81]
-
-[[link]]
-name = "turn"
-a = 0.5
-mass = 2.0
-com = [-0.25, 0.0, 0.0]
-inertia = [0.01, 0.05, 0.05, 0.0, 0.0, 0.0]
-"""
-M1 = 0.175          # the link's inertia about its joint (kg m^2)
-
-
-@pytest.fixture(scope="module")
-def one_link(tmp_path_factory):
-    path = tmp_path_factory.mktemp("arm") / "one-link.toml"
-    path.write_text(ONE_LINK)
-    arm = arms.load(str(path))
-    assert arm.mass_matrix(np.zeros(1))[0, 0] == pytest.approx(M1)
-    return arm
+M1 = 0.175          # the one-link arm's inertia about its joint (kg m^2): conftest.py
 
 
 @register_jitable(error_model="numpy")

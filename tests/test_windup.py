@@ -9,7 +9,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ltsmc import arms
 from ltsmc.plant.actuators import Actuator
 from ltsmc.controllers import TDESMC, interface as li
 from ltsmc.engine.stages import actuate
@@ -17,30 +16,6 @@ from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
 from ltsmc.plant.references import Step
 from ltsmc.plant.sensors import Sensor
 from ltsmc.engine.run import SimulationError, simulate
-
-ONE_LINK = """name = "one-link"
-source = "a test arm: one link turning about a vertical axis (no gravity torque)"
-convention = "standard"
-gravity = [0.0, 0.0, -9.81]
-
-[[link]]
-name = "turn"
-a = 0.5
-mass = 2.0
-com = [-0.25, 0.0, 0.0]
-inertia = [0.01, 0.05, 0.05, 0.0, 0.0, 0.0]
-"""
-
-
-@pytest.fixture(scope="module")
-def one_link(tmp_path_factory):
-    """One joint of constant inertia M = 0.175 kg m^2: TDE's Mbar / M is its m_scale."""
-    path = tmp_path_factory.mktemp("arm") / "one-link.toml"
-    path.write_text(ONE_LINK)
-    arm = arms.load(str(path))
-    assert arm.mass_matrix(np.zeros(1))[0, 0] == pytest.approx(0.175)
-    return arm
-
 
 # ------------------------------------------------------------------------- the rule
 def test_the_drive_reports_which_side_it_cut():

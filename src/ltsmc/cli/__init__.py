@@ -138,6 +138,10 @@ def build_parser() -> argparse.ArgumentParser:
     ch.add_argument("--dt", type=float, nargs="+", default=[1e-3, 5e-4], metavar="S",
                     help="control samples (default 0.001 0.0005)")
     ch.add_argument("--duration", type=float, default=2.0, help="seconds per run")
+    ch.add_argument("--switching", default="sign", choices=("sign", "sat", "tanh"),
+                    help="SMC's switching (default sign: the relay)")
+    ch.add_argument("--phi", type=float, default=None, help="SMC's boundary layer (rad/s) "
+                    "with sat or tanh (default: the arm file's)")
     ch.add_argument("--out", default="results/chattering", help="output folder")
     ch.set_defaults(func=commands.cmd_chatter)
 

@@ -237,9 +237,11 @@ def cmd_chatter(args: argparse.Namespace) -> int:
     bar = tqdm(total=len(args.dt) * (1 + len(args.frequency)), unit="run",
                desc="chatter", file=sys.stderr, disable=None)
     rows, modes = chattering_study(args.arm, tuple(args.frequency), tuple(args.dt),
-                                   args.duration, progress=lambda i, total: bar.update(1))
+                                   args.duration, progress=lambda i, total: bar.update(1),
+                                   switching=args.switching, phi=args.phi)
     bar.close()
-    paths = write_chattering(rows, modes, args.out, args.arm)
+    paths = write_chattering(rows, modes, args.out, args.arm,
+                             law=f"{args.switching}-SMC")
     print(paths["md"].read_text(encoding="utf-8"))
     print(f"written: {', '.join(str(p) for p in paths.values())}")
     return 0

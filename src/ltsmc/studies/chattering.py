@@ -107,8 +107,10 @@ def springs_for(arm, f: float, q: np.ndarray, zeta: float):
 def chattering_study(arm_name: str = "puma560-6", frequencies=(8.0, 16.0, 32.0),
                      dts=(1e-3, 5e-4), duration: float = 2.0, window: float = 1.0,
                      zeta: float = 0.05, step: float = 0.1, engine_name: str = "fast",
-                     progress=None) -> tuple[list[ChatterRow], dict[float, list[float]]]:
-    """Sign-SMC on ``arm_name`` (its arm file's SMC gains, ``switching = "sign"``) after a
+                     progress=None, switching: str = "sign", phi=None
+                     ) -> tuple[list[ChatterRow], dict[float, list[float]]]:
+    """SMC on ``arm_name`` (its arm file's SMC gains, ``switching`` sign unless given, with
+    the layer ``phi`` for "sat" / "tanh") after a
     ``step`` (rad) on every joint at 0.05 s from the middle of the joint ranges: the
     dominant frequency of each joint's S over the last ``window`` s, for the rigid arm
     and for springs of each transmission frequency in ``frequencies`` (Hz), at each
@@ -125,7 +127,8 @@ def chattering_study(arm_name: str = "puma560-6", frequencies=(8.0, 16.0, 32.0),
     n = arm.n
     q0 = np.mean(arm.qlim, axis=1)
     ref = Step(initial=q0.tolist(), final=(q0 + step).tolist(), time=0.05, joints=n)
-    ctrl = SMC(model=arm, switching="sign")
+    ctrl = SMC(model=arm, switching=switching) if phi is None else SMC(
+        model=arm, switching=switching, phi=phi)
     cases = [(math.nan, dt) for dt in dts] + [(f, dt) for f in frequencies for dt in dts]
     rows: list[ChatterRow] = []
     all_modes: dict[float, list[float]] = {}
@@ -153,12 +156,13 @@ def chattering_study(arm_name: str = "puma560-6", frequencies=(8.0, 16.0, 32.0),
     return rows, all_modes
 
 
-def _markdown(rows: list[ChatterRow], modes: dict, arm_name: str, joints: int) -> str:
+def _markdown(rows: list[ChatterRow], modes: dict, arm_name: str, joints: int,
+              law: str = "sign-SMC") -> str:
     dts = sorted({r.dt for r in rows}, reverse=True)
     fs = sorted({r.f_transmission for r in rows if not math.isnan(r.f_transmission)})
     head = ("| joints' springs | " + " | ".join(f"dt = {dt * 1e3:g} ms" for dt in dts)
             + " | the elastic arm's modes |")
-    lines = [f"Dominant frequency of S (Hz) under sign-SMC on {arm_name}, joints 1-{joints} "
+    lines = [f"Dominant frequency of S (Hz) under {law} on {arm_name}, joints 1-{joints} "
              "(each cell: the joints' values)", "", head,
              "|" + " --- |" * (len(dts) + 2)]
     for f in [math.nan] + fs:
@@ -198,31 +202,38 @@ def sensitivities(rows: list[ChatterRow], joints: int) -> dict[str, float]:
 
 
 def _reading(rows: list[ChatterRow], joints: int) -> str:
+    """The table's reading in words, each claim made only where the numbers carry it."""
     s = sensitivities(rows, joints)
     dts = sorted({r.dt for r in rows})
+    ratio = dts[-1] / dts[0]
+    sample = abs(s["rigid_dt"] / ratio - 1.0) < 0.05
+    text = (f"From dt = {dts[-1] * 1e3:g} ms to {dts[0] * 1e3:g} ms the rigid arm's dominant "
+            f"frequency moves by x{s['rigid_dt']:.3g}" + (": it is the sample's." if sample
+                                                          else "."))
     el = [r for r in rows if r.joint <= joints and not math.isnan(r.f_transmission)]
+    if not el:
+        return text
     off = max(abs(r.f_chatter / r.f_mode - 1.0) for r in el)
     hops = [(r.joint, r.f_transmission) for r in el if r.dt == dts[0] and abs(
         r.f_chatter / next(x.f_chatter for x in el if x.joint == r.joint and
                            x.f_transmission == r.f_transmission and x.dt == dts[-1])
         - 1.0) > 0.05]
-    text = (f"From dt = {dts[-1] * 1e3:g} ms to {dts[0] * 1e3:g} ms the rigid arm's chattering "
-            f"frequency moves by x{s['rigid_dt']:.3g}: it is the sample's.  Every elastic "
-            f"run's lies within {100 * off:.1f} % of one of the elastic arm's modes (which "
-            "scale with the square root of the stiffness); ")
-    if not hops:
-        return text + (f"it moves by at most {100 * s['elastic_dt']:.1f} % with dt and by "
-                       f"x{s['sqrt_k_lo']:.2f}-{s['sqrt_k_hi']:.2f} when the transmission "
-                       "frequency doubles: it is the transmission's.")
-    return text + (f"{len(el) // len(dts) - len(hops)} of the {len(el) // len(dts)} joint "
-                   "cells move by under 5 % with dt, the others (" + ", ".join(
-                       f"joint {j} at f_t = {f:g} Hz" for j, f in hops)
-                   + ") hop to another of the modes: it is the transmission's, not the "
-                   "sample's.")
+    cells = len(el) // len(dts)
+    text += (f"  The elastic runs' lie within {100 * off:.1f} % of one of the elastic arm's "
+             "modes (which scale with the square root of the stiffness); ")
+    text += (f"they move by at most {100 * s['elastic_dt']:.1f} % with dt" if not hops else
+             f"{cells - len(hops)} of the {cells} joint cells move by under 5 % with dt, the "
+             "others (" + ", ".join(f"joint {j} at f_t = {f:g} Hz" for j, f in hops)
+             + ") hop to another mode")
+    if not hops and not math.isnan(s["sqrt_k_lo"]):
+        text += (f" and by x{s['sqrt_k_lo']:.2f}-{s['sqrt_k_hi']:.2f} when the transmission "
+                 "frequency doubles")
+    verdict = sample and off < 0.15
+    return text + (": it is the transmission's, not the sample's." if verdict else ".")
 
 
 def write_chattering(rows: list[ChatterRow], modes: dict, out: str | Path, arm_name: str,
-                     joints: int = 3) -> dict[str, Path]:
+                     joints: int = 3, law: str = "sign-SMC") -> dict[str, Path]:
     """``chattering.csv``, ``.json``, ``.md`` and ``.png`` (measured frequency against the
     joints' transmission frequency, one marker per control sample, the elastic arm's modes
     as grey lines, the rigid arm's chattering as dashed ones) in ``out``, each written
@@ -243,7 +254,7 @@ def write_chattering(rows: list[ChatterRow], modes: dict, out: str | Path, arm_n
         str(k): v for k, v in modes.items()}, "rows": [
         {k: (None if isinstance(v, float) and math.isnan(v) else v)
          for k, v in asdict(r).items()} for r in rows]}, indent=1))
-    atomic_write_text(paths["md"], _markdown(rows, modes, arm_name, joints))
+    atomic_write_text(paths["md"], _markdown(rows, modes, arm_name, joints, law))
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     dts = sorted({r.dt for r in rows}, reverse=True)
     fs = [r.f_transmission for r in rows if not math.isnan(r.f_transmission)]
@@ -265,7 +276,7 @@ def write_chattering(rows: list[ChatterRow], modes: dict, out: str | Path, arm_n
     ax.set_yscale("log")
     ax.set_xlabel("transmission frequency f_t (Hz)")
     ax.set_ylabel("dominant frequency of S (Hz)")
-    ax.set_title(f"Sign-SMC on {arm_name}, joints 1-{joints}: where chattering comes from",
+    ax.set_title(f"{law} on {arm_name}, joints 1-{joints}: where chattering comes from",
                  fontsize=10)
     ax.legend(fontsize=7)
     fig.tight_layout()
