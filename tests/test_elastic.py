@@ -83,7 +83,7 @@ def _energy_error(h: float, damping: float = 0.0) -> float:
     zero = np.zeros((n, B))
     _rk4_elastic(pa, d.mdh, n, q, qd, zero, zero, h, int(round(0.5 / h)),
                  np.zeros((11, n, B)), np.zeros((R.NW, n, B)), np.zeros((n, n, B)),
-                 np.zeros((n, B)), (slice(None),), fr, 0.0, X)
+                 np.zeros((n, B)), (slice(None),), fr, 0.0, X, 0)
     assert abs(q[0, 0] - 0.3) > 0.3           # it moved: the arm swings and the springs ring
     return energy() - e0
 

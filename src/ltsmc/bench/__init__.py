@@ -119,7 +119,7 @@ def _limit_vector_py(o, G, PH, P, R, RD, RDD, noise, ratio, dt, fr, out, lo, hi)
                 for l in lanes:
                     U[i, l] = tau[i, l] + noise[kd, i, b0 + min(l, nl - 1)]
             providers._rk4_explicit(P, li.EXPLICIT, 3, q, qd, U, U, dt, 1, K, Wp, Mp, Zp,
-                                    lanes, fr, 0.0)
+                                    lanes, fr, 0.0, K, 0)
         for i in range(3):
             for l in range(nl):
                 out[i, b0 + l] = q[i, l]

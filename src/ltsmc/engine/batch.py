@@ -84,7 +84,9 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
     from . import metrics_loop as ML
     from ..controllers import interface as li
     from .inputs import (_actuator_info, _friction_vector, checked_actuator,
-                         checked_sensor, elastic_plant, probe_law, sampled_inputs)
+                         checked_sensor, elastic_plant, probe_law, sampled_inputs,
+                         stick_friction)
+    from ..plant.friction import StickFriction
 
     from ..controllers._sliding import EXPLICIT
     explicit = not isinstance(plant, Arm)         # the paper's PUMA, its explicit model
@@ -110,7 +112,8 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
     act = checked_actuator(actuator, n)
     sen = checked_sensor(sensor, n, measurement)
     controller.check_sensor(sen)
-    if not explicit and friction is not None and friction.vector()[0]:
+    if not explicit and friction is not None and not isinstance(friction, StickFriction) \
+            and friction.vector()[0]:
         raise ParameterError("friction", "of a generic arm is set in its arm file (viscous, "
                              "coulomb per link)", show_value=False)
     fr = _friction_vector(friction)
@@ -165,9 +168,16 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
                                                    dtype=np.float64)
     q0 = np.ascontiguousarray(np.broadcast_to(start, (n_runs, n)))
     qd0 = np.zeros((n_runs, n))
+    stick, z0, stick_info = stick_friction(friction, plant, P, q0, transmission,
+                                           float(control_dt), int(substeps), engine_name)
+    if stick.size and env.size == 0:      # the stick block follows an (unbounded) envelope
+        env = np.concatenate([np.full(n, np.inf), np.zeros(n)])
     P, tail, xe0 = elastic_plant(transmission, plant, P, q0, env, engine_name,
                                  float(control_dt), int(substeps))
-    fr = np.concatenate([fr, tail])
+    # the plant's vector: friction, envelope, friction that sticks, transmission; its
+    # extra state: the motors, then LuGre's bristles
+    fr = np.concatenate([fr, tail[:2 * n], stick, tail[2 * n:]])
+    xe0 = np.ascontiguousarray(np.hstack([xe0, z0]))
     if gains is None:   # per-run gains (a tuning's candidates) are not the controller's:
         # its warning would speak of one candidate, once per generation
         _warn_if_the_layer_is_crossed_in_one_sample(controller, start, float(control_dt),
@@ -194,6 +204,8 @@ def run_batch(controller, reference, disturbance, plant, *, duration, control_dt
         meta["sensor"] = sen.describe()
     if transmission is not None:
         meta["transmission"] = transmission.describe(plant)
+    if stick_info:
+        meta["friction"] = stick_info
     meta.update(info or {})
 
     n_dg = controller.diagnostics_size()

@@ -93,7 +93,7 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
 
 
 def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: int,
-               width: int, elastic: bool = False):
+               width: int, elastic: bool = False, stick: int = 0):
     """The plant unit of the split engine's core: ``substeps`` RK4 steps of the plant (the
     explicit PUMA's forward dynamics or an arm's RNEA + CRBA + Cholesky; ``plant_fric``
     0.0: no friction) on the block buffer's rows (q, qd advanced in place under the torque
@@ -102,10 +102,12 @@ def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: 
     per sample.  Compiled beside the core's own loop (most of a rigid-body core's compile
     was the plant's).  The same RK4 as the fused kernel's (``providers``): the same bits.
     ``elastic``: the elastic-joint plant (``providers._rk4_elastic``), its motors' rows
-    at ``motors`` (:data:`providers.XE_ROWS` rows of ``width``)."""
+    at ``motors`` (:data:`providers.XE_ROWS` rows of ``width``).  ``stick``: the friction
+    that sticks (``stages.stick_code``; 0: none, its code left out), LuGre's bristles
+    after the motors' rows (:data:`providers.ZB_ROWS`)."""
     from . import providers
     key = ("plant", int(n), int(mdh), int(n_pa), int(n_ph), float(plant_fric), int(n_fr),
-           int(width), bool(elastic))
+           int(width), bool(elastic), int(stick))
     if key in _units:
         return _units[key]
     folder = _unit_folder("plant", key)
@@ -115,7 +117,9 @@ def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: 
     o_k, o_pw, o_pa = lay.o_k, lay.o_pw, lay.o_pa
     o_m = o_pw + NW * n_c
     rk4 = providers._rk4_explicit if mdh_c == li.EXPLICIT else providers._rk4_rigid
-    n_xe = providers.XE_ROWS
+    stick_c = int(stick)
+    n_xe = max((providers.XE_ROWS if elastic else 0)
+               + (providers.ZB_ROWS if stick_c == 2 else 0), 1)
 
     if elastic:
         rk4e = providers._rk4_elastic
@@ -128,7 +132,7 @@ def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: 
                  W[o_pw:o_m].reshape((NW, n_c, LW)),
                  W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
                  range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c,
-                 numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)))
+                 numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)), stick_c)
     else:
         def plant_fn(ws, pfr, xe, h, substeps):
             W = numba.carray(buffer.as_ptr(ws), (rows, LW))
@@ -137,11 +141,13 @@ def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: 
                 W[o_k:o_k + 11 * n_c].reshape((11, n_c, LW)),
                 W[o_pw:o_m].reshape((NW, n_c, LW)),
                 W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
-                range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c)
+                range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c,
+                numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)), stick_c)
 
     plant_fn.__qualname__ = plant_fn.__name__ = "plant_" + folder[6:]
     unit = _build_cfunc(plant_fn, buffer.PLANT_SIG, folder,
-                        f"the {'elastic-joint ' if elastic else ''}plant of {n} joints (once "
+                        f"the {'elastic-joint ' if elastic else ''}plant of {n} joints"
+                        f"{' with ' + ('LuGre', 'Stribeck')[stick_c == 1] + ' friction' if stick_c else ''} (once "
                         "for every law)", f"about {3 * n} s")
     _units[key] = unit
     return unit

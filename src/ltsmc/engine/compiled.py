@@ -64,9 +64,10 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     sensor ``sens_*`` and ``delay`` (``stages.sense``, ``stages.delay_command``; mode 0 and
     delay 0: exact, immediate);
     ``fr`` the joint friction of the explicit PUMA plant (``ltsmc.plant.friction``), then
-    the motor envelope and the transmission when there are; ``xe0 (B, 2 n)`` the motors'
-    initial angle and speed of an elastic-joint plant (``ltsmc.plant.transmission``), ``(B,
-    0)`` for a rigid one."""
+    the motor envelope, the friction that sticks and the transmission when there are;
+    ``xe0 (B, rows n)`` the start of the plant's extra state, rows of ``n``: an elastic
+    plant's motors (``providers.XE_ROWS`` rows, ``ltsmc.plant.transmission``), then LuGre's
+    bristles (``providers.ZB_ROWS``); ``(B, 0)`` for neither."""
     n_runs = q0.shape[0]
     h = dt / substeps
     pa = np.ascontiguousarray(np.broadcast_to(P.T, (P.shape[1], n_runs)))
@@ -77,18 +78,21 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
 
     pf = li.friction_flag(mdh, P, n, fr)
     motor = None
-    if xe0.shape[1]:
-        X = np.zeros((XE_ROWS, n, n_runs))
-        X[0] = xe0[:, :n].T
-        X[1] = xe0[:, n:].T
+    elastic = xe0.shape[1] >= XE_ROWS * n
+    stick = stages.stick_code(fr, n, elastic)
+    # the plant's extra state (the motors, then LuGre's bristles), rows of n joints
+    X = np.ascontiguousarray(xe0.T.reshape((-1, n, n_runs))) if xe0.shape[1] else \
+        np.zeros((1, n, n_runs))
+    if elastic:
         motor = (X[0], X[1])
 
         def advance(q, qd, u, ta):
             _rk4_elastic(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, (slice(None),),
-                         fr, pf, X)
+                         fr, pf, X, stick)
     else:
         def advance(q, qd, u, ta):
-            _rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, (slice(None),), fr, pf)
+            _rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, (slice(None),), fr, pf,
+                 X, stick)
 
     numpy_loop.reference_loop(law, o, G, nm, n, R_, RD, RDD, noise, meas, ratio, dt,
                               rec_every, q0, qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail,
@@ -143,7 +147,8 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
 
         def advance(plant, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp,
                     lanes, fr):
-            rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric)
+            rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric,
+                K, 0)
     advance.__qualname__ = advance.__name__ = f"advance_{name}"
     advance = register_jitable(error_model="numpy")(advance)
 
@@ -157,10 +162,10 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         nothing), accumulate the metrics (``metrics_loop``) into ``FACC, IACC``, and,
         when ``TAUF`` is not empty, keep the full-rate applied torque of runs
         ``tauf_lo..`` in ``TAUF (n_samples, n, runs)``; the law called through ``law``
-        (split) or inline (fused).  ``xe0 (runs, 2 n)``: the motors' start of an
-        elastic-joint plant (``(runs, 0)``: rigid), whose motor rows the plant unit
-        advances; the envelope reads the motors' speed, a motor-side encoder their
-        angle."""
+        (split) or inline (fused).  ``xe0 (runs, rows n)``: the start of the plant's
+        extra state (an elastic plant's motors, LuGre's bristles: ``run_reference``;
+        ``(runs, 0)``: none), rows the plant unit advances; with motors the envelope
+        reads their speed, a motor-side encoder their angle."""
         n_samples = R_.shape[0]
         h = dt / substeps
         n_meas = meas.shape[1]
@@ -199,11 +204,12 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         Mp = WS[o_pw + NW * n:o_pw + NW * n + n * n].reshape((n, n, LW))
         Zp = WS[o_pw + NW * n + n * n:o_pa]
         fra = buffer.addr_of(fr)
-        n_x = xe0.shape[1]                  # 2 n for an elastic-joint plant, else 0
-        XE = np.zeros((XE_ROWS * n if n_x > 0 else 1, LW))
+        n_x = xe0.shape[1]                  # the plant's extra state (0: none)
+        XE = np.zeros((n_x if n_x > 0 else 1, LW))
         xea = buffer.addr_of(XE)
-        TH = XE[0:n] if n_x > 0 else q       # the motors (theta, theta') or the links
-        THD = XE[n:2 * n] if n_x > 0 else qd
+        elastic = n_x >= XE_ROWS * n          # its motors first, LuGre's bristles after
+        TH = XE[0:n] if elastic else q       # the motors (theta, theta') or the links
+        THD = XE[n:2 * n] if elastic else qd
         motor_side = (sens_mode & 32) != 0   # sensors.MOTOR: the encoder on the motor
         SQ = TH if motor_side else q
         SQD = THD if motor_side else qd

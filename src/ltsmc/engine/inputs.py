@@ -167,11 +167,12 @@ def checked_sensor(sensor, n: int, measurement=None):
 
 
 def _friction_vector(friction) -> np.ndarray:
-    from ..plant.friction import NO_FRICTION, JointFriction
-    if friction is None:
+    from ..plant.friction import NO_FRICTION, JointFriction, StickFriction
+    if friction is None or isinstance(friction, StickFriction):
         return NO_FRICTION.copy()
     if not isinstance(friction, JointFriction):
-        raise ParameterError("friction", "must be an ltsmc.plant.friction.JointFriction",
+        raise ParameterError("friction", "must be an ltsmc.plant.friction.JointFriction or "
+                             "StickFriction",
                              type(friction).__name__, show_value=False)
     return friction.vector()
 
@@ -320,5 +321,61 @@ def elastic_plant(transmission, plant, P: np.ndarray, q0: np.ndarray, env: np.nd
                                  f"at h = {h:g} s; give substeps >= {need}", substeps)
     if env.size == 0:
         env = np.concatenate([np.full(n, np.inf), np.zeros(n)])
+    from .providers import XE_ROWS
     return (np.ascontiguousarray(P), np.concatenate([env, tr]),
-            np.ascontiguousarray(np.hstack([theta, np.zeros((B, n))])))
+            np.ascontiguousarray(np.hstack([theta, np.zeros((B, (XE_ROWS - 1) * n))])))
+
+
+def _smallest_inertias(plant, P: np.ndarray, q0: np.ndarray, transmission) -> np.ndarray:
+    """Each joint's smallest effective inertia at the start, over the runs' plants: ``1 /
+    max (M(q0)^-1)_ii``, or with elastic joints the motor's reflected inertia ``J`` (the
+    friction that sticks acts on the motor)."""
+    from ..arms import Arm, _rbd as R
+    if transmission is not None:
+        n = plant.n
+        return transmission.vector(plant)[2 * n:]
+    if not isinstance(plant, Arm):
+        from ..models import Puma560
+        M = np.stack([Puma560(p).mass_matrix(q0[0]) for p in P])
+    else:
+        n, B = plant.n, P.shape[0]
+        pa = np.ascontiguousarray(P.T)
+        q = np.ascontiguousarray(np.broadcast_to(q0[:1].T, (n, B)))
+        W = np.zeros((R.NW, n, B))
+        M = np.empty((n, n, B))
+        R.transforms(pa, plant.description.mdh, n, q, W, (slice(None),))
+        R.crba(pa, n, M, W, (slice(None),))
+        M = np.moveaxis(M, 2, 0)
+    return 1.0 / np.diagonal(np.linalg.inv(M), axis1=1, axis2=2).max(axis=0)
+
+
+def stick_friction(friction, plant, P: np.ndarray, q0: np.ndarray, transmission,
+                   control_dt: float, substeps: int, engine_name: str
+                   ) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The friction that sticks (:class:`ltsmc.plant.friction.StickFriction`, or None) as
+    the plant's arrays: its block of the friction vector (``stages.stick_code``; empty
+    without), the start of LuGre's bristles ``(B, ZB_ROWS n)`` (relaxed: zeros; ``(B,
+    0)`` otherwise) and its description for the run's info (with the Stribeck model's
+    smoothing as used).  The Stribeck smoothing and LuGre's bristles are checked against
+    the RK4 at ``h = control_dt / substeps`` on each joint's smallest effective inertia
+    (:func:`_smallest_inertias`)."""
+    from ..plant.friction import StickFriction
+    from .providers import ZB_ROWS
+    B = q0.shape[0]
+    if friction is None or not isinstance(friction, StickFriction):
+        return np.zeros(0), np.zeros((B, 0)), {}
+    n = q0.shape[1]
+    if friction.joints != n:
+        raise ParameterError("robot.friction", f"has {friction.joints} joints; the plant has "
+                             f"n = {n}", friction.joints)
+    if engine_name == "fused":
+        raise ParameterError("engine", '"fused" runs the plants without friction that '
+                             'sticks; they run on "fast" (the split engine) and "reference"',
+                             engine_name)
+    h = control_dt / substeps
+    m = _smallest_inertias(plant, P, q0, transmission)
+    smoothing = friction.smoothing_for(h, m)
+    friction.check_bristles(h, m, substeps)
+    z0 = np.zeros((B, ZB_ROWS * n if friction.model == "lugre" else 0))
+    return friction.block(smoothing), z0, friction.describe(
+        smoothing if friction.model == "stribeck" else None)

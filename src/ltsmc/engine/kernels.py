@@ -17,6 +17,7 @@ import numpy as np
 
 from . import blocks
 from . import metrics_loop as ML
+from . import providers, stages
 from .compiling import (_LLVM_OPTIONS, COMPILE_ERRORS, COMPILED,  # noqa: F401
                          _announce, _compile, _digest, _unit_folder)
 from ..util.kernelcache import cache_base
@@ -126,7 +127,8 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     R_, RD, RDD = (np.ascontiguousarray(a, dtype=np.float64) for a in rest[:3])
     fr = np.ascontiguousarray(rest[-2], dtype=np.float64)
     xe0 = np.ascontiguousarray(rest[-1], dtype=np.float64)
-    elastic = bool(xe0.shape[1])          # an elastic-joint plant (its motors' start)
+    elastic = xe0.shape[1] >= providers.XE_ROWS * n   # an elastic-joint plant's motors
+    stick = stages.stick_code(fr, n, elastic)         # friction that sticks
     rest = (R_, RD, RDD) + tuple(rest[3:-2]) + (fr, xe0)
     # a read-only input (a broadcast view: q0 of a single run) is another numba type, and
     # so another compile of the same kernel: inputs are made writable copies
@@ -149,7 +151,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
             _announce(folder, what, f"about {5 * n} s on two cores")  # 12 s: 3, 36 s: 7
             child = _aside(key, folder, sig)
         pkey = ("plant", n, int(mdh), n_pa, n_ph, float(plant_fric), int(fr.size),
-                int(lanes), elastic)
+                int(lanes), elastic, stick)
         # a rigid-body plant (RNEA + CRBA + Cholesky, 10-19 s) compiles aside as well; the
         # explicit PUMA's (2 s) compiles here, quicker than a child process starts; one
         # built in this process already is not looked for on disk (a tuning calls this

@@ -18,7 +18,7 @@ from . import stages
 from ..arms import _rbd as R
 from ..controllers.interface import EXPLICIT
 
-__all__ = ["_rk4", "_rk4_explicit", "_rk4_rigid", "_rk4_elastic", "XE_ROWS"]
+__all__ = ["_rk4", "_rk4_explicit", "_rk4_rigid", "_rk4_elastic", "XE_ROWS", "ZB_ROWS"]
 
 
 @register_jitable(error_model="numpy")
@@ -63,16 +63,53 @@ def _plant(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
         _plant_rigid(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf)
 
 
+#: rows of the LuGre bristles' block in ``X`` (after an elastic plant's motor rows): z,
+#: k1..k4 of z, the stage's z
+ZB_ROWS = 6
+
+
+@register_jitable(error_model="numpy")
+def _stick_stage(fr, n, code, stage, h, V, X, zb, T, lanes):
+    """The friction that sticks (``stages.stick_force``, model ``code``) at the stage's
+    speed ``V``, subtracted from the stage torque ``T``; LuGre's stage bristle state and
+    its slope go to ``X[zb + 5]`` and ``X[zb + 1 + stage]`` (``z`` at ``X[zb]``)."""
+    f = 0.5 * h if stage < 3 else h
+    for i in range(n):
+        for c in lanes:
+            if code == 2:
+                if stage == 0:
+                    X[zb + 5, i, c] = X[zb, i, c]
+                else:
+                    X[zb + 5, i, c] = X[zb, i, c] + f * X[zb + stage, i, c]
+                F, zd = stages.stick_force(fr, n, i, code, V[i, c], X[zb + 5, i, c])
+                X[zb + 1 + stage, i, c] = zd
+            else:
+                F, zd = stages.stick_force(fr, n, i, code, V[i, c], 0.0)
+            T[i, c] = T[i, c] - F
+
+
+@register_jitable(error_model="numpy")
+def _stick_update(X, zb, h, n, lanes):
+    """The RK4 update of LuGre's bristle state ``X[zb]`` from its stages."""
+    for i in range(n):
+        for c in lanes:
+            X[zb, i, c] = X[zb, i, c] + h / 6.0 * (X[zb + 1, i, c] + 2.0 * X[zb + 2, i, c]
+                                                    + 2.0 * X[zb + 3, i, c] + X[zb + 4, i, c])
+
+
 def _make_rk4(plant, name: str):
     """The RK4 step around one ``plant`` function, named ``name`` (a module attribute:
     the kernels' disk cache pickles it by name)."""
-    def rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, lanes, fr, pf):
+    def rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, lanes, fr, pf, X, stick):
         """``substeps`` classical RK4 steps of the plant on ``lanes`` with the torque ``u``
         held; ``K`` (8 + 3, n, lanes) is scratch: k1..k4 of q and qd, the stage state and
         the stage torque.  With a motor envelope in ``fr`` (``stages.ENV``), the stage
         torque is ``u + (clip(ta) - ta)``: the drive's output ``ta`` (held in ``u`` with the
         disturbance) within the envelope at the stage's speed (``stages.envelope_clip``);
-        without, ``u``.
+        without, ``u``.  ``stick`` (0: none; a compile-time constant in a plant unit): the
+        friction that sticks (``stages.stick_code``) at the stage's speed, subtracted from
+        the stage torque, LuGre's bristles in ``X`` (:data:`ZB_ROWS` rows; ``X`` unused
+        otherwise).
 
         The four stages of all substeps are one loop with a run-time trip count around one
         call of the dynamics, so that the compiler inlines it once (not four times: the
@@ -100,11 +137,15 @@ def _make_rk4(plant, name: str):
                 for i in range(n):
                     for c in lanes:
                         K[10, i, c] = u[i, c]
+            if stick != 0:
+                _stick_stage(fr, n, stick, stage, h, K[9], X, 0, K[10], lanes)
             plant(pa, mdh, n, K[8], K[9], K[10], K[4 + stage], Z, M, W, lanes, fr, pf)
             for i in range(n):
                 for c in lanes:
                     K[stage, i, c] = K[9, i, c]
             if stage == 3:
+                if stick == 2:
+                    _stick_update(X, 0, h, n, lanes)
                 for i in range(n):
                     for c in lanes:
                         q[i, c] = q[i, c] + h / 6.0 * (K[0, i, c] + 2.0 * K[1, i, c]
@@ -130,7 +171,7 @@ XE_ROWS = 13
 def _make_rk4_elastic(plant, name: str):
     """The RK4 step of the elastic-joint plant (``ltsmc.plant.transmission``) around one
     link ``plant`` function, named ``name``."""
-    def rk4e(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, lanes, fr, pf, X):
+    def rk4e(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, lanes, fr, pf, X, stick):
         """``substeps`` classical RK4 steps of link and motor on ``lanes``: ``q, qd`` the
         link, ``X[0], X[1]`` the motor (theta, theta', link side), the drive's output
         ``ta`` and ``u`` (= ``ta`` + the disturbance) held; ``X`` (:data:`XE_ROWS`, n,
@@ -139,7 +180,8 @@ def _make_rk4_elastic(plant, name: str):
         envelope before it (``stages.ENV``; always there with a transmission, unbounded
         on a drive without one), acting at the motor's stage speed.  The link sees the
         spring and damper torque plus the disturbance (``u - ta``), the motor the drive's
-        torque minus the spring's."""
+        torque minus the spring's, and minus the friction that sticks (``stick``, as in
+        the rigid step) at the motor's speed, LuGre's bristles at ``X[XE_ROWS:]``."""
         o = fr.shape[0] - 3 * n
         for it in range(4 * substeps):
             stage = it % 4
@@ -163,10 +205,20 @@ def _make_rk4_elastic(plant, name: str):
                     X[12, i, c] = fr[o + i] * (X[10, i, c] - K[8, i, c]) \
                         + fr[o + n + i] * (X[11, i, c] - K[9, i, c])
                     K[10, i, c] = X[12, i, c] + (u[i, c] - ta[i, c])
-            for i in range(n):
-                for c in lanes:
-                    X[6 + stage, i, c] = (stages.envelope_clip(
-                        fr, n, i, ta[i, c], X[11, i, c]) - X[12, i, c]) / fr[o + 2 * n + i]
+            if stick != 0:
+                for i in range(n):
+                    for c in lanes:
+                        X[6 + stage, i, c] = stages.envelope_clip(
+                            fr, n, i, ta[i, c], X[11, i, c]) - X[12, i, c]
+                _stick_stage(fr, n, stick, stage, h, X[11], X, XE_ROWS, X[6 + stage], lanes)
+                for i in range(n):
+                    for c in lanes:
+                        X[6 + stage, i, c] = X[6 + stage, i, c] / fr[o + 2 * n + i]
+            else:
+                for i in range(n):
+                    for c in lanes:
+                        X[6 + stage, i, c] = (stages.envelope_clip(
+                            fr, n, i, ta[i, c], X[11, i, c]) - X[12, i, c]) / fr[o + 2 * n + i]
             plant(pa, mdh, n, K[8], K[9], K[10], K[4 + stage], Z, M, W, lanes, fr, pf)
             for i in range(n):
                 for c in lanes:
@@ -183,6 +235,8 @@ def _make_rk4_elastic(plant, name: str):
                                                               + 2.0 * X[4, i, c] + X[5, i, c])
                         X[1, i, c] = X[1, i, c] + h / 6.0 * (X[6, i, c] + 2.0 * X[7, i, c]
                                                               + 2.0 * X[8, i, c] + X[9, i, c])
+                if stick == 2:
+                    _stick_update(X, XE_ROWS, h, n, lanes)
 
     rk4e.__qualname__ = rk4e.__name__ = name
     return register_jitable(error_model="numpy")(rk4e)

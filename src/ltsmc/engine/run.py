@@ -25,7 +25,7 @@ from ..plant.uncertainty import Uncertainty
 
 if TYPE_CHECKING:
     from ..records.metrics import StepMetrics
-    from ..plant.friction import JointFriction
+    from ..plant.friction import JointFriction, StickFriction
     from ..plant.transmission import Transmission
 
 __all__ = ["simulate", "simulate_metrics", "SimulationError"]
@@ -103,7 +103,7 @@ def simulate(
     measurement: MeasurementNoise | None = None,
     metrics: bool = True,
     actuator: "Actuator | None" = None,
-    friction: "JointFriction | None" = None,
+    friction: "JointFriction | StickFriction | None" = None,
     sensor: "Sensor | None" = None,
     spectra: bool = True,
     lanes: int | None = None,
@@ -148,8 +148,10 @@ def simulate(
         (:class:`ltsmc.plant.actuators.Actuator`; default: ideal).  ``tau`` records the applied
         torque and the diagnostic ``tau_cmd`` the command.
     friction
-        Joint friction of the plant (:class:`ltsmc.plant.friction.JointFriction`; default:
-        none); the controller's nominal model does not know it.
+        Joint friction of the plant (:class:`ltsmc.plant.friction.JointFriction`, the PUMA's
+        smoothed Coulomb + viscous, or :class:`~ltsmc.plant.friction.StickFriction`, the
+        Stribeck or LuGre model on any plant; default: none); the controller's nominal
+        model does not know it.
     sensor
         Encoders, velocity estimate, its filter and the command's delay
         (:class:`ltsmc.plant.sensors.Sensor`; default: exact q and qd, no delay).
@@ -225,7 +227,7 @@ def simulate_metrics(
     measurement: MeasurementNoise | None = None,
     raise_on_failure: bool = True,
     actuator: "Actuator | None" = None,
-    friction: "JointFriction | None" = None,
+    friction: "JointFriction | StickFriction | None" = None,
     gains: np.ndarray | None = None,
     sensor: "Sensor | None" = None,
     name: str | None = None,

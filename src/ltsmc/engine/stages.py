@@ -205,3 +205,28 @@ _accel = forward_dynamics
 def friction_torque(fr, i, v):
     """Joint ``i``'s friction ``B v + Tc tanh(v / v_c)`` (``ltsmc.plant.friction``)."""
     return fr[1 + i] * v + fr[4 + i] * np.tanh(v / fr[7])
+
+
+def stick_code(fr, n: int, elastic: bool) -> int:
+    """The friction model that sticks in the plant's vector ``fr`` (0: none, else
+    ``ltsmc.plant.friction.STRIBECK`` or ``LUGRE``): its block, ``1 + 7 n`` entries, follows
+    the motor envelope (``fr[ENV + 2 n]``) and precedes an elastic plant's transmission
+    (``3 n``)."""
+    return int(fr[ENV + 2 * n]) if fr.shape[0] > ENV + (5 if elastic else 2) * n else 0
+
+
+@register_jitable(error_model="numpy")
+def stick_force(fr, n, i, code, v, z):
+    """Joint ``i``'s friction that sticks at the speed ``v`` and bristle state ``z``:
+    ``(F, dz/dt)`` (``ltsmc.plant.friction.StickFriction``), its parameters in ``fr``'s
+    stick block (:func:`stick_code`).  Stribeck (``code`` 1): ``g(v) tanh(v / v_e) + B
+    v``, ``dz/dt`` 0; LuGre (2): ``dz/dt = v - sigma0 |v| z / g(v)``, ``F = sigma0 z +
+    sigma1 dz/dt + B v``; ``g(v) = Fc + (Fs - Fc) exp(-(v / vs)^2)``."""
+    o = ENV + 2 * n + 1
+    r = v / fr[o + 2 * n + i]
+    g = fr[o + i] + (fr[o + n + i] - fr[o + i]) * np.exp(-(r * r))
+    b = fr[o + 3 * n + i] * v
+    if code == 1:
+        return g * np.tanh(v / fr[o + 6 * n + i]) + b, 0.0 * z
+    zd = v - fr[o + 4 * n + i] * np.abs(v) * z / g
+    return fr[o + 4 * n + i] * z + fr[o + 5 * n + i] * zd + b, zd

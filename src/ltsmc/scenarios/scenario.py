@@ -22,7 +22,7 @@ from ..plant.actuators import Actuator
 from ..plant.sensors import Sensor
 from ..controllers import Controller, registry
 from ..plant.disturbances import Disturbance, MeasurementNoise
-from ..plant.friction import JointFriction
+from ..plant.friction import JointFriction, StickFriction
 from ..plant.transmission import Transmission
 from ..records.metrics import StepMetrics
 from ..models import Puma560
@@ -74,7 +74,7 @@ class Scenario:
     measurement: MeasurementNoise | None = None
     base_dir: str | None = None      # the scenario file's folder (for "module:Class" laws)
     actuator: Actuator | None = None
-    friction: JointFriction | None = None
+    friction: JointFriction | StickFriction | None = None
     sensor: Sensor | None = None
     transmission: Transmission | None = None
 
@@ -322,19 +322,23 @@ def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenari
         raise ParameterError("name", "must be a non-empty string", name)
     sim = _simulation(_table(data, "simulation", ""))
     robot = dict(_table(data, "robot", ""))
-    fric, fric_resolved = _friction(robot.pop("friction", None))
+    fric_table = robot.pop("friction", None)
     trans_table = robot.pop("transmission", None)
-    if "urdf" not in robot and robot.get("arm", "puma560") in ("puma560", "puma560-akb"):
+    explicit = "urdf" not in robot and robot.get("arm", "puma560") in ("puma560",
+                                                                       "puma560-akb")
+    if explicit:
         plant, robot_resolved = _constants("robot", {k: v for k, v in robot.items()
                                                      if k != "arm"})
         n_joints = 3
     else:
         plant, robot_resolved = _arm(robot, base_dir)
         n_joints = plant.n
-        if fric is not None:
-            raise ParameterError("robot.friction", "is for the PUMA 560 model; a generic "
-                                 "arm's friction is in its arm file (viscous, coulomb per "
-                                 "link)", show_value=False)
+    fric, fric_resolved = _friction(fric_table, n_joints)
+    if not explicit and isinstance(fric, JointFriction):
+        raise ParameterError("robot.friction", "is for the PUMA 560 model; a generic "
+                             "arm's friction is in its arm file (viscous, coulomb per "
+                             'link), or give model = "stribeck" or "lugre"',
+                             show_value=False)
     trans, trans_resolved = _transmission(trans_table, plant)
     robot_resolved = {**robot_resolved, **{k: v for k, v in (
         ("friction", fric_resolved), ("transmission", trans_resolved)) if v}}

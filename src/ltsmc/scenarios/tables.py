@@ -97,14 +97,29 @@ _REFERENCES: dict[str, tuple[type, dict[str, str]]] = {
 }
 
 
-def _friction(t: Any) -> tuple[JointFriction | None, dict]:
-    """``[robot.friction]``: ``preset = "corke"`` (the PUMA's values of Corke's data set,
-    joint side) or ``viscous`` / ``coulomb`` per joint, and ``velocity`` (v_c, rad/s)."""
+def _friction(t: Any, n: int = 3) -> tuple[Any, dict]:
+    """``[robot.friction]``: ``model = "smooth"`` (the default: ``preset = "corke"``, the
+    PUMA's values of Corke's data set, joint side, or ``viscous`` / ``coulomb`` per joint,
+    and ``velocity``, v_c, rad/s) or a friction that sticks, ``model = "stribeck"`` or
+    ``"lugre"`` (``coulomb``, ``static``, ``stribeck_velocity``, ``viscous``, ``sigma0``,
+    ``sigma1``, ``smoothing``: :class:`ltsmc.plant.friction.StickFriction`) on ``n``
+    joints."""
+    from ..plant.friction import StickFriction
     if t is None:
         return None, {}
     if not isinstance(t, dict):
         raise ParameterError("robot.friction", "must be a table", t)
-    _check_keys("robot.friction", t, {"preset", "viscous", "coulomb", "velocity"})
+    model = t.get("model", "smooth")
+    if model != "smooth":
+        if model not in ("stribeck", "lugre"):
+            raise ParameterError("robot.friction.model", 'must be one of "smooth" | '
+                                 '"stribeck" | "lugre"', model)
+        keys = {"model", "coulomb", "static", "stribeck_velocity", "viscous", "smoothing"}
+        if model == "lugre":
+            keys = (keys - {"smoothing"}) | {"sigma0", "sigma1"}
+        _check_keys("robot.friction", t, keys)
+        return StickFriction(joints=n, **t), dict(t)
+    _check_keys("robot.friction", t, {"model", "preset", "viscous", "coulomb", "velocity"})
     v = t.get("velocity", 0.01)
     if "preset" in t:
         if "viscous" in t or "coulomb" in t:
