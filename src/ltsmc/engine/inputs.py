@@ -255,9 +255,7 @@ def failure_message(run: int, sample: int, joint: int, control_dt: float,
             f"left |q| <= {q_max:g} rad, |qd| <= {qd_max:g} rad/s or became non-finite")
 
 
-#: the largest |h lambda| of a transmission's mode the plant's RK4 is given (its stability
-#: region reaches 2.83 on the imaginary axis, 2.79 on the real one)
-RK4_REACH = 2.5
+from ..plant.transmission import RK4_REACH  # noqa: E402  (the plant's; re-exported here)
 
 
 def elastic_plant(transmission, plant, P: np.ndarray, q0: np.ndarray, env: np.ndarray,

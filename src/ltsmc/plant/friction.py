@@ -168,7 +168,7 @@ class StickFriction:
         joints' smallest effective inertias ``inertia`` (kg m^2): the one given, checked
         (``h (Fs / v_e + B) / m <= RK4_REACH``; an error names the substeps it needs), else
         ``h Fs / (m STRIBECK_REACH)``; zeros for LuGre."""
-        from ..engine.inputs import RK4_REACH
+        from .transmission import RK4_REACH
         if self.model == "lugre":
             return (0.0,) * self.joints
         if self.smoothing is None:
@@ -190,7 +190,7 @@ class StickFriction:
         """LuGre's pre-sliding mode, ``m x'' + (sigma1 + sigma2) x' + sigma0 x = 0``, must
         lie inside the RK4's stability region at the step ``h``: an error names the
         substeps it needs."""
-        from ..engine.inputs import RK4_REACH
+        from .transmission import RK4_REACH
         if self.model != "lugre":
             return
         for i, (s0, s1, b, m) in enumerate(zip(self.sigma0, self.sigma1, self.viscous,

@@ -31,7 +31,11 @@ import numpy as np
 
 from ..util.validation import ParameterError, per_joint
 
-__all__ = ["Transmission"]
+__all__ = ["Transmission", "RK4_REACH"]
+
+#: the largest |h lambda| of a plant's mode (a transmission's, stiff friction's) the fixed-step
+#: RK4 is given (its stability region reaches 2.83 on the imaginary axis, 2.79 on the real one)
+RK4_REACH = 2.5
 
 
 def _positive(key: str, v) -> float:
