@@ -333,12 +333,7 @@ def parse_scenario(data: dict[str, Any], base_dir: str | None = None) -> Scenari
     else:
         plant, robot_resolved = _arm(robot, base_dir)
         n_joints = plant.n
-    fric, fric_resolved = _friction(fric_table, n_joints)
-    if not explicit and isinstance(fric, JointFriction):
-        raise ParameterError("robot.friction", "is for the PUMA 560 model; a generic "
-                             "arm's friction is in its arm file (viscous, coulomb per "
-                             'link), or give model = "stribeck" or "lugre"',
-                             show_value=False)
+    fric, fric_resolved = _friction(fric_table, n_joints, explicit)
     trans, trans_resolved = _transmission(trans_table, plant)
     robot_resolved = {**robot_resolved, **{k: v for k, v in (
         ("friction", fric_resolved), ("transmission", trans_resolved)) if v}}

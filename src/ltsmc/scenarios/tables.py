@@ -97,13 +97,13 @@ _REFERENCES: dict[str, tuple[type, dict[str, str]]] = {
 }
 
 
-def _friction(t: Any, n: int = 3) -> tuple[Any, dict]:
+def _friction(t: Any, n: int = 3, explicit: bool = True) -> tuple[Any, dict]:
     """``[robot.friction]``: ``model = "smooth"`` (the default: ``preset = "corke"``, the
     PUMA's values of Corke's data set, joint side, or ``viscous`` / ``coulomb`` per joint,
     and ``velocity``, v_c, rad/s) or a friction that sticks, ``model = "stribeck"`` or
     ``"lugre"`` (``coulomb``, ``static``, ``stribeck_velocity``, ``viscous``, ``sigma0``,
     ``sigma1``, ``smoothing``: :class:`ltsmc.plant.friction.StickFriction`) on ``n``
-    joints."""
+    joints; the smooth model only on the ``explicit`` PUMA (an arm's is in its file)."""
     from ..plant.friction import StickFriction
     if t is None:
         return None, {}
@@ -119,6 +119,11 @@ def _friction(t: Any, n: int = 3) -> tuple[Any, dict]:
             keys = (keys - {"smoothing"}) | {"sigma0", "sigma1"}
         _check_keys("robot.friction", t, keys)
         return StickFriction(joints=n, **t), dict(t)
+    if not explicit:
+        raise ParameterError("robot.friction", "is for the PUMA 560 model; a generic "
+                             "arm's friction is in its arm file (viscous, coulomb per "
+                             'link), or give model = "stribeck" or "lugre"',
+                             show_value=False)
     _check_keys("robot.friction", t, {"model", "preset", "viscous", "coulomb", "velocity"})
     v = t.get("velocity", 0.01)
     if "preset" in t:
