@@ -228,3 +228,31 @@ def test_side_by_side_runs_give_the_bits_of_one_by_one_in_order_and_raise_the_fi
     assert next(got) == 0
     with pytest.raises(ValueError, match="run 1 diverged"):
         next(got)
+
+
+def test_the_drives_section_holds_its_own_numbers(quick):
+    """The arm with its drives: the scenario's own law's row is the shipped
+    ``puma560-drives`` run; a joint that barely moved under it is called stuck, and the
+    torque it got stayed below its static friction; the chattering study's verdict is
+    that the elastic arm's chattering is the transmission's, the rigid arm's the sample's
+    (1 / (2 dt))."""
+    from ltsmc.paper.report_drives import STUCK
+    from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
+    md = (quick / "report.md").read_text()
+    assert "## The arm with its drives (puma560-drives)" in md
+    assert (quick / "figures" / "drives.png").stat().st_size > 0
+    assert (quick / "figures" / "chattering" / "chattering.png").stat().st_size > 0
+    sc = load_scenario(shipped_scenario_path("puma560-drives"))
+    tr = sc.run()
+    target, start = np.array(sc.reference.final[:3]), np.array(sc.reference.initial[:3])
+    _close(_after(md, "| SMC (sat, the scenario's) | drives |"),
+           np.abs(tr.q[0, -1, :3] - target))
+    static = sc.resolved["robot"]["friction"]["static"]
+    for j in range(3):
+        stuck = abs(tr.q[0, -1, j] - start[j]) < STUCK * abs(target[j] - start[j])
+        if stuck:                                # (another law may stall it too)
+            assert f"**Joint {j + 1} does not break away**" in md
+            assert tr.metrics.peak_torque[0, j] < static[j]
+    assert "**Joint 1 does not break away**" in md      # 20 N m against 32.5 N m
+    assert "| rigid | 500 / 500 / 500 | 1e+03 / 1e+03 / 1e+03 |" in md
+    assert "it is the transmission's, not the sample's." in md

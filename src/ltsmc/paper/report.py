@@ -16,6 +16,7 @@ from ..util.document import Document, fmt, fmt_joints as _j
 from ..scenarios.scenario import Scenario
 
 if TYPE_CHECKING:
+    from .report_drives import DrivesRuns
     from .report_real import RealRuns
     from .report_tuned import TunedRuns
 
@@ -275,8 +276,8 @@ def build_report(scenarios: dict[str, Scenario], trajs: dict[str, Trajectory],
                  figures: dict[str, Path], out: Path, quick: bool,
                  robust: dict[tuple[str, str], StepMetrics] | None = None,
                  continuous: dict[str, dict] | None = None,
-                 tuned: "TunedRuns | None" = None, real: "RealRuns | None" = None
-                 ) -> Document:
+                 tuned: "TunedRuns | None" = None, real: "RealRuns | None" = None,
+                 drives: "DrivesRuns | None" = None) -> Document:
     from ..models import Puma560Constants
     from .physics import time_optimal_rises
     doc = Document("Reproduction of LTSMC vs SMC on the PUMA 560 (joints 1–3)")
@@ -315,6 +316,9 @@ def build_report(scenarios: dict[str, Scenario], trajs: dict[str, Trajectory],
     if real:
         from .report_real import real_section
         real_section(doc, real, out / "figures")
+    if drives:
+        from .report_drives import drives_section
+        drives_section(doc, drives, out / "figures")
     doc.h2("Figures")
     captions = {
         "fig3": "Fig. 3 — joint positions and reference, no disturbance (SMC vs LTSMC).",

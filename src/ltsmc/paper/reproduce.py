@@ -16,6 +16,7 @@ from ..scenarios.outputs import csv_text, dumps_json
 from .runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LONG_DURATION, LONG_RUN,
                          QUICK_DURATION, ROBUST_CONDITIONS, ROBUST_SEEDS, RUNS, Run)
 from .report import build_report
+from .report_drives import CHATTER_DTS, CHATTER_FREQUENCIES, run_drives
 from .report_real import run_real
 from .report_tuned import run_tuned
 from ..scenarios.scenario import Scenario, load_scenario, shipped_scenario_path
@@ -181,6 +182,11 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     if real is not None:
         _say(progress, "tuned laws under drive limits and quantised, delayed sensing: "
                        f"evaluated in {time.perf_counter() - t_r:.1f} s")
+    t_d = time.perf_counter()
+    drives = run_drives()
+    n_drives = len(drives.trajs) + (len(CHATTER_FREQUENCIES) + 1) * len(CHATTER_DTS)
+    _say(progress, f"the arm with its drives and the chattering study: {n_drives} runs in "
+                   f"{time.perf_counter() - t_d:.1f} s")
     beside.join()
     if "error" in got:
         raise got["error"]
@@ -211,7 +217,7 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     figures = make_figures(all_trajs, out / "figures", all_scenarios)
     doc = build_report(all_scenarios, all_trajs, {**metrics, LONG_RUN: tr_long.metrics},
                        claims, figures, out, quick, robust=robust, continuous=continuous,
-                       tuned=tuned, real=real)
+                       tuned=tuned, real=real, drives=drives)
     atomic_write_text(out / "report.md", doc.markdown())
     atomic_write_text(out / "report.html", doc.html())
     _say(progress, f"wrote {out}/report.html, report.md, metrics.csv/json, claims.csv, "

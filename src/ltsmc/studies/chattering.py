@@ -28,7 +28,7 @@ import numpy as np
 
 from ..records.trajectory import atomic_write_text
 
-__all__ = ["ChatterRow", "chattering_study", "dominant_frequency", "springs_for",
+__all__ = ["ChatterRow", "chattering_reading", "chattering_study", "dominant_frequency", "springs_for",
            "transmission_frequency", "transmission_modes", "write_chattering"]
 
 
@@ -174,7 +174,7 @@ def _markdown(rows: list[ChatterRow], modes: dict, arm_name: str, joints: int,
         name = "rigid" if math.isnan(f) else f"f_t = {f:g} Hz"
         m = "—" if math.isnan(f) else ", ".join(f"{x:.3g}" for x in modes[f])
         lines.append(f"| {name} | " + " | ".join(cells) + f" | {m} |")
-    lines += ["", _reading(rows, joints)]
+    lines += ["", chattering_reading(rows, joints)]
     return "\n".join(lines) + "\n"
 
 
@@ -201,7 +201,7 @@ def sensitivities(rows: list[ChatterRow], joints: int) -> dict[str, float]:
     return out
 
 
-def _reading(rows: list[ChatterRow], joints: int) -> str:
+def chattering_reading(rows: list[ChatterRow], joints: int) -> str:
     """The table's reading in words, each claim made only where the numbers carry it."""
     s = sensitivities(rows, joints)
     dts = sorted({r.dt for r in rows})
