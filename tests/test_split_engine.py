@@ -83,14 +83,18 @@ def test_split_engine_equals_the_fused_kernel_bit_for_bit(name):
             np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
 
 
-def test_warmup_builds_both_block_widths_of_an_arm_and_refuses_an_unknown_arm():
+def test_warmup_builds_both_block_widths_of_an_arm_and_refuses_an_unknown_arm(monkeypatch):
     """``ltsmc warmup`` compiles (or loads) an arm's core at both widths the engine
-    chooses; an arm it does not know is one line naming --arm."""
+    chooses (by its own rule: the suite's fixed width is lifted, else the 64-lane core
+    would be there only if another test of this worker had built it); an arm it does not
+    know is one line naming --arm."""
     import subprocess
     import sys
 
     from ltsmc.cli import warmup
+    from ltsmc.engine import blocks
     from ltsmc.util.validation import ParameterError
+    monkeypatch.delenv(blocks.WIDTH_ENV, raising=False)
     seen = []
     done = warmup.warmup(["puma560"], jobs=1, progress=lambda *r: seen.append(r))
     assert sorted(w for _, w, _, _ in done) == [16, 64] and seen == done

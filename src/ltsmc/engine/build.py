@@ -116,33 +116,22 @@ def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: 
         int(width), lay.rows
     o_k, o_pw, o_pa = lay.o_k, lay.o_pw, lay.o_pa
     o_m = o_pw + NW * n_c
-    rk4 = providers._rk4_explicit if mdh_c == li.EXPLICIT else providers._rk4_rigid
+    # the RK4 step of the plant (the three take the same arguments)
+    step = providers._rk4_elastic if elastic else (
+        providers._rk4_explicit if mdh_c == li.EXPLICIT else providers._rk4_rigid)
     stick_c = int(stick)
     n_xe = max((providers.XE_ROWS if elastic else 0)
                + (providers.ZB_ROWS if stick_c == 2 else 0), 1)
 
-    if elastic:
-        rk4e = providers._rk4_elastic
-
-        def plant_fn(ws, pfr, xe, h, substeps):
-            W = numba.carray(buffer.as_ptr(ws), (rows, LW))
-            rk4e(W[o_pa:o_pa + n_pa], mdh_c, n_c, W[0:n_c], W[n_c:2 * n_c],
-                 W[6 * n_c:7 * n_c], W[5 * n_c:6 * n_c], h, substeps,
-                 W[o_k:o_k + 11 * n_c].reshape((11, n_c, LW)),
-                 W[o_pw:o_m].reshape((NW, n_c, LW)),
-                 W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
-                 range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c,
-                 numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)), stick_c)
-    else:
-        def plant_fn(ws, pfr, xe, h, substeps):
-            W = numba.carray(buffer.as_ptr(ws), (rows, LW))
-            rk4(W[o_pa:o_pa + n_pa], mdh_c, n_c, W[0:n_c], W[n_c:2 * n_c],
-                W[6 * n_c:7 * n_c], W[5 * n_c:6 * n_c], h, substeps,
-                W[o_k:o_k + 11 * n_c].reshape((11, n_c, LW)),
-                W[o_pw:o_m].reshape((NW, n_c, LW)),
-                W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
-                range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c,
-                numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)), stick_c)
+    def plant_fn(ws, pfr, xe, h, substeps):
+        W = numba.carray(buffer.as_ptr(ws), (rows, LW))
+        step(W[o_pa:o_pa + n_pa], mdh_c, n_c, W[0:n_c], W[n_c:2 * n_c],
+             W[6 * n_c:7 * n_c], W[5 * n_c:6 * n_c], h, substeps,
+             W[o_k:o_k + 11 * n_c].reshape((11, n_c, LW)),
+             W[o_pw:o_m].reshape((NW, n_c, LW)),
+             W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
+             range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c,
+             numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)), stick_c)
 
     plant_fn.__qualname__ = plant_fn.__name__ = "plant_" + folder[6:]
     unit = _build_cfunc(plant_fn, buffer.PLANT_SIG, folder,

@@ -115,7 +115,7 @@ def _figure(runs: DrivesRuns, path: Path) -> Path:
 
 def drives_section(doc: Document, runs: DrivesRuns, figures_dir: Path | None = None) -> None:
     """Section: the paper's laws on the PUMA with its drives; where chattering comes from."""
-    from ..studies.chattering import chattering_reading, write_chattering
+    from ..studies.chattering import chattering_reading, chattering_table, write_chattering
     sc = runs.scenario
     r = sc.resolved
     fr, tr_, act, sen = r["robot"]["friction"], r["robot"]["transmission"], r["actuator"], \
@@ -190,32 +190,23 @@ def drives_section(doc: Document, runs: DrivesRuns, figures_dir: Path | None = N
                   "rigid and ideal (dashed) and with the drives (solid); below, the "
                   "commanded torque and each joint's static friction.")
     rows_c, modes = runs.chatter_rows, runs.chatter_modes
-    dts = sorted({c.dt for c in rows_c}, reverse=True)
+    dts, table = chattering_table(rows_c, modes, JOINTS)
     fs = sorted({c.f_transmission for c in rows_c if not math.isnan(c.f_transmission)})
     doc.p(
         "**Where a sign-SMC's chattering comes from.** `ltsmc chatter` (the study "
         "`ltsmc.studies.chattering`) holds the same arm after a 0.1 rad step with SMC "
         "switching by sign, ideal drives and sensing, rigid and behind springs that give "
-        "each joint alone a transmission mode of " + " / ".join(f"{f:g}" for f in fs)
+        "each joint alone a transmission mode f_t of " + " / ".join(f"{f:g}" for f in fs)
         + " Hz (damping ratio 0.05), at two control samples, and measures the dominant "
         "frequency of each joint's S over the last second (joints 1–3):")
-    table = []
-    for f in [math.nan] + fs:
-        cells = []
-        for d in dts:
-            got = [c.f_chatter for c in rows_c if c.dt == d and c.joint <= JOINTS and (
-                math.isnan(f) and math.isnan(c.f_transmission) or c.f_transmission == f)]
-            cells.append(" / ".join(f"{x:.3g}" for x in got))
-        name = "rigid" if math.isnan(f) else f"springs, f_t = {f:g} Hz"
-        mm = "—" if math.isnan(f) else ", ".join(f"{x:.3g}" for x in modes[f])
-        table.append([name, *cells, mm])
     doc.table(["arm", *[f"S's frequency [Hz], dt = {d * 1e3:g} ms" for d in dts],
                "the elastic arm's modes [Hz]"], table)
-    doc.p(chattering_reading(rows_c, JOINTS) + " A rigid arm's relay chatters at half "
-          "the sample rate (Utkin & Lee 2006); behind a spring the loop gains the "
-          "transmission's resonance and the relay's limit cycle sits at it (Boiko & "
-          "Fridman 2005): the boundary layer and the sample that suit the rigid model do "
-          "not decide the chattering of the real arm.")
+    doc.p(chattering_reading(rows_c, JOINTS) + " On the rigid arm the sampled relay "
+          "switches at every sample, a cycle of two samples (the discrete-time chattering "
+          "of Utkin & Lee, IEEE VSS 2006); behind a spring the loop gains the "
+          "transmission's resonance and the relay's limit cycle sits near it (Boiko & "
+          "Fridman, IEEE TAC 2005): the chattering a real arm meets is set by its "
+          "transmission, which the rigid model behind the laws' gains does not have.")
     if figures_dir is not None:
         paths = write_chattering(rows_c, modes, Path(figures_dir) / "chattering",
                                  r["robot"]["arm"], JOINTS)

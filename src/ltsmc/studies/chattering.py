@@ -28,7 +28,7 @@ import numpy as np
 
 from ..records.trajectory import atomic_write_text
 
-__all__ = ["ChatterRow", "chattering_reading", "chattering_study", "dominant_frequency", "springs_for",
+__all__ = ["ChatterRow", "chattering_reading", "chattering_study", "chattering_table", "dominant_frequency", "springs_for",
            "transmission_frequency", "transmission_modes", "write_chattering"]
 
 
@@ -156,15 +156,14 @@ def chattering_study(arm_name: str = "puma560-6", frequencies=(8.0, 16.0, 32.0),
     return rows, all_modes
 
 
-def _markdown(rows: list[ChatterRow], modes: dict, arm_name: str, joints: int,
-              law: str = "sign-SMC") -> str:
+def chattering_table(rows: list[ChatterRow], modes: dict, joints: int
+                     ) -> tuple[list[float], list[list[str]]]:
+    """The study's table: the control samples (descending, s) and one row per arm (rigid,
+    then each transmission frequency): its name, the joints' dominant frequencies at each
+    sample, the elastic arm's modes."""
     dts = sorted({r.dt for r in rows}, reverse=True)
     fs = sorted({r.f_transmission for r in rows if not math.isnan(r.f_transmission)})
-    head = ("| joints' springs | " + " | ".join(f"dt = {dt * 1e3:g} ms" for dt in dts)
-            + " | the elastic arm's modes |")
-    lines = [f"Dominant frequency of S (Hz) under {law} on {arm_name}, joints 1-{joints} "
-             "(each cell: the joints' values)", "", head,
-             "|" + " --- |" * (len(dts) + 2)]
+    table = []
     for f in [math.nan] + fs:
         cells = []
         for dt in dts:
@@ -173,7 +172,19 @@ def _markdown(rows: list[ChatterRow], modes: dict, arm_name: str, joints: int,
             cells.append(" / ".join(f"{x:.3g}" for x in got))
         name = "rigid" if math.isnan(f) else f"f_t = {f:g} Hz"
         m = "—" if math.isnan(f) else ", ".join(f"{x:.3g}" for x in modes[f])
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {m} |")
+        table.append([name, *cells, m])
+    return dts, table
+
+
+def _markdown(rows: list[ChatterRow], modes: dict, arm_name: str, joints: int,
+              law: str = "sign-SMC") -> str:
+    dts, table = chattering_table(rows, modes, joints)
+    head = ("| joints' springs | " + " | ".join(f"dt = {dt * 1e3:g} ms" for dt in dts)
+            + " | the elastic arm's modes |")
+    lines = [f"Dominant frequency of S (Hz) under {law} on {arm_name}, joints 1-{joints} "
+             "(each cell: the joints' values)", "", head,
+             "|" + " --- |" * (len(dts) + 2)]
+    lines += ["| " + " | ".join(row) + " |" for row in table]
     lines += ["", chattering_reading(rows, joints)]
     return "\n".join(lines) + "\n"
 
