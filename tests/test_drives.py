@@ -178,3 +178,31 @@ def test_both_engines_agree_with_the_envelope_bound(arm_name):
     assert np.any(free.metrics.peak_speed[0] > np.array([2.0, 3.0])), \
         free.metrics.peak_speed[0]
     assert runs[1].info["actuator"]["no_load_speed"] == [2.0, 3.0]
+
+
+def test_the_panda_under_frankas_speeds_on_the_benchmarks_quintic():
+    """The benchmark's Panda problem (``panda-real-quintic``: SMC, Franka's peaks and
+    1000 N m/s torque rate, noise) with the motor envelope at Franka's published speeds
+    (2.175 / 2.61 rad/s) in place of the torque-speed line, 8 seeds.  Without the rate
+    limit no joint reaches its no-load speed (measured: at most 0.92 w0, joint 3).  With
+    it the command reverses at most 1 N m a sample, and past w0 the back-EMF brakes only
+    with T_s (w / w0 - 1): the wrist runs past w0 by an amount that falls as the stall
+    torque T_s grows (measured 12 % with T_s = the peak, the default; 4.3 % with 5x), the
+    drive's physics, not the integrator's step."""
+    import copy
+
+    from ltsmc.scenarios.scenario import load_scenario, shipped_scenario_path
+    base = load_scenario(shipped_scenario_path("panda-real-quintic")).resolved
+
+    def peak_ratio(**act):
+        d = copy.deepcopy(base)
+        d["actuator"] = {"torque_limit": "arm", "no_load_speed": "arm", **act}
+        sc = parse_scenario(d)
+        m = sc.run_metrics(runs=list(range(8)))
+        return (m.peak_speed / np.array(sc.actuator.no_load_speed)).max()
+    with pytest.warns(UserWarning, match="joint 7"):     # the wrist's layer is crossed
+        free = peak_ratio()
+    assert free < 1.0
+    weak = peak_ratio(rate_limit=1000.0)
+    strong = peak_ratio(rate_limit=1000.0, stall_torque=[435.0] * 4 + [60.0] * 3)
+    assert weak > 1.05 and 1.0 < strong and strong - 1.0 < 0.5 * (weak - 1.0)
