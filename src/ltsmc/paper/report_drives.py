@@ -99,12 +99,13 @@ def _figure(runs: DrivesRuns, path: Path) -> Path:
         axes[0, j].plot(tr.t, tr.q_ref[0, :, j], ":", color="k",
                         lw=1, label="reference")
         axes[0, j].set_title(f"joint {j + 1}", fontsize=9)
+        held = float(runs.trajs[(law, "ideal")].tau[0, -1, j])    # gravity at the target
         for s in (1, -1):
-            axes[1, j].axhline(s * static[j], color="0.6", lw=0.8,
-                               label="± static friction" if s == 1 else None)
+            axes[1, j].axhline(held + s * static[j], color="0.6", lw=0.8,
+                               label="held torque ± static friction" if s == 1 else None)
         axes[1, j].set_xlabel("t [s]")
     axes[0, 0].set_ylabel("q [rad]")
-    axes[1, 0].set_ylabel("commanded τ [N m]")
+    axes[1, 0].set_ylabel("drive torque τ [N m]")
     axes[0, 0].legend(fontsize=7)
     axes[1, 0].legend(fontsize=7)
     fig.suptitle(f"{law} on {DRIVES_SCENARIO}: rigid and ideal (dashed), with the drives "
@@ -188,7 +189,8 @@ def drives_section(doc: Document, runs: DrivesRuns, figures_dir: Path | None = N
         fig = _figure(runs, Path(figures_dir) / "drives.png")
         doc.image(fig, f"figures/{fig.name}", f"{law0} on `{DRIVES_SCENARIO}`: joints 1–3 "
                   "rigid and ideal (dashed) and with the drives (solid); below, the "
-                  "commanded torque and each joint's static friction.")
+                  "drive's torque (after its limit and lag) and, about the torque that holds the "
+                  "ideal arm at the target, each joint's static friction.")
     rows_c, modes = runs.chatter_rows, runs.chatter_modes
     dts, table = chattering_table(rows_c, modes, JOINTS)
     fs = sorted({c.f_transmission for c in rows_c if not math.isnan(c.f_transmission)})
