@@ -17,6 +17,7 @@ import numpy as np
 
 from ..util.validation import ParameterError, positive, positive_int
 from ..plant.actuators import Actuator
+from ..plant.transmission import RK4_REACH  # noqa: F401  (the plant's; re-exported here)
 from ..plant.disturbances import NoDisturbance, hold_ratio
 from ..models import Puma560
 from ..plant.uncertainty import NoUncertainty
@@ -255,9 +256,6 @@ def failure_message(run: int, sample: int, joint: int, control_dt: float,
             f"left |q| <= {q_max:g} rad, |qd| <= {qd_max:g} rad/s or became non-finite")
 
 
-from ..plant.transmission import RK4_REACH  # noqa: E402  (the plant's; re-exported here)
-
-
 def elastic_plant(transmission, plant, P: np.ndarray, q0: np.ndarray, env: np.ndarray,
                   engine_name: str, control_dt: float = 1e-3, substeps: int = 1
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -299,12 +297,8 @@ def elastic_plant(transmission, plant, P: np.ndarray, q0: np.ndarray, env: np.nd
     R.rnea(pa, mdh, n, np.ascontiguousarray(q0.T), z, z, 1.0, 0.0, g, np.zeros((R.NW, n, B)),
            (slice(None),))
     theta = q0 + g.T / tr[:n]
-    M = np.empty((n, n, B))
-    W = np.zeros((R.NW, n, B))
-    R.transforms(pa, mdh, n, np.ascontiguousarray(q0.T), W, (slice(None),))
-    R.crba(pa, n, M, W, (slice(None),))
     h = control_dt / substeps
-    Minv = np.linalg.inv(np.moveaxis(M, 2, 0))
+    Minv = np.linalg.inv(_start_mass(P, mdh, n, q0))
     for i in range(n):
         Kt, D, J = tr[i], tr[n + i], tr[2 * n + i]
         m = 1.0 / (1.0 / J + Minv[:, i, i].max())
@@ -328,23 +322,29 @@ def _smallest_inertias(plant, P: np.ndarray, q0: np.ndarray, transmission) -> np
     """Each joint's smallest effective inertia at the start, over the runs' plants: ``1 /
     max (M(q0)^-1)_ii``, or with elastic joints the motor's reflected inertia ``J`` (the
     friction that sticks acts on the motor)."""
-    from ..arms import Arm, _rbd as R
+    from ..arms import Arm
     if transmission is not None:
         n = plant.n
         return transmission.vector(plant)[2 * n:]
     if not isinstance(plant, Arm):
         from ..models import Puma560
-        M = np.stack([Puma560(p).mass_matrix(q0[0]) for p in P])
+        M = np.stack([Puma560(p).mass_matrix(q) for p, q in zip(P, q0)])
     else:
-        n, B = plant.n, P.shape[0]
-        pa = np.ascontiguousarray(P.T)
-        q = np.ascontiguousarray(np.broadcast_to(q0[:1].T, (n, B)))
-        W = np.zeros((R.NW, n, B))
-        M = np.empty((n, n, B))
-        R.transforms(pa, plant.description.mdh, n, q, W, (slice(None),))
-        R.crba(pa, n, M, W, (slice(None),))
-        M = np.moveaxis(M, 2, 0)
+        M = _start_mass(P, plant.description.mdh, plant.n, q0)
     return 1.0 / np.diagonal(np.linalg.inv(M), axis1=1, axis2=2).max(axis=0)
+
+
+def _start_mass(P: np.ndarray, mdh: int, n: int, q0: np.ndarray) -> np.ndarray:
+    """Each run's arm inertia matrix ``M(q0)`` (CRBA), ``(B, n, n)``, for the runs'
+    parameters ``P (B, NP n)`` and starts ``q0 (B, n)``."""
+    from ..arms import _rbd as R
+    B = q0.shape[0]
+    pa = np.ascontiguousarray(np.broadcast_to(P.T, (P.shape[1], B)))
+    M = np.empty((n, n, B))
+    W = np.zeros((R.NW, n, B))
+    R.transforms(pa, mdh, n, np.ascontiguousarray(q0.T), W, (slice(None),))
+    R.crba(pa, n, M, W, (slice(None),))
+    return np.moveaxis(M, 2, 0)
 
 
 def stick_friction(friction, plant, P: np.ndarray, q0: np.ndarray, transmission,
@@ -360,7 +360,7 @@ def stick_friction(friction, plant, P: np.ndarray, q0: np.ndarray, transmission,
     from ..plant.friction import StickFriction
     from .providers import ZB_ROWS
     B = q0.shape[0]
-    if friction is None or not isinstance(friction, StickFriction):
+    if not isinstance(friction, StickFriction):          # None, or the smooth friction
         return np.zeros(0), np.zeros((B, 0)), {}
     n = q0.shape[1]
     if friction.joints != n:
