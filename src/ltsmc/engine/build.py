@@ -134,10 +134,10 @@ def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: 
              numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)), stick_c)
 
     plant_fn.__qualname__ = plant_fn.__name__ = "plant_" + folder[6:]
+    with_ = {0: "", 1: " with Stribeck friction", 2: " with LuGre friction"}[stick_c]
     unit = _build_cfunc(plant_fn, buffer.PLANT_SIG, folder,
-                        f"the {'elastic-joint ' if elastic else ''}plant of {n} joints"
-                        f"{' with ' + ('LuGre', 'Stribeck')[stick_c == 1] + ' friction' if stick_c else ''} (once "
-                        "for every law)", f"about {3 * n} s")
+                        f"the {'elastic-joint ' if elastic else ''}plant of {n} joints{with_} "
+                        "(once for every law)", f"about {3 * n} s")
     _units[key] = unit
     return unit
 

@@ -205,20 +205,17 @@ def _make_rk4_elastic(plant, name: str):
                     X[12, i, c] = fr[o + i] * (X[10, i, c] - K[8, i, c]) \
                         + fr[o + n + i] * (X[11, i, c] - K[9, i, c])
                     K[10, i, c] = X[12, i, c] + (u[i, c] - ta[i, c])
+            # the motor's torque (drive within its envelope, minus the spring's and the
+            # friction that sticks) over its inertia
+            for i in range(n):
+                for c in lanes:
+                    X[6 + stage, i, c] = stages.envelope_clip(
+                        fr, n, i, ta[i, c], X[11, i, c]) - X[12, i, c]
             if stick != 0:
-                for i in range(n):
-                    for c in lanes:
-                        X[6 + stage, i, c] = stages.envelope_clip(
-                            fr, n, i, ta[i, c], X[11, i, c]) - X[12, i, c]
                 _stick_stage(fr, n, stick, stage, h, X[11], X, XE_ROWS, X[6 + stage], lanes)
-                for i in range(n):
-                    for c in lanes:
-                        X[6 + stage, i, c] = X[6 + stage, i, c] / fr[o + 2 * n + i]
-            else:
-                for i in range(n):
-                    for c in lanes:
-                        X[6 + stage, i, c] = (stages.envelope_clip(
-                            fr, n, i, ta[i, c], X[11, i, c]) - X[12, i, c]) / fr[o + 2 * n + i]
+            for i in range(n):
+                for c in lanes:
+                    X[6 + stage, i, c] = X[6 + stage, i, c] / fr[o + 2 * n + i]
             plant(pa, mdh, n, K[8], K[9], K[10], K[4 + stage], Z, M, W, lanes, fr, pf)
             for i in range(n):
                 for c in lanes:
