@@ -24,7 +24,8 @@ from ..records.trajectory import Trajectory
 from ..scenarios.scenario import Scenario, load_scenario, parse_scenario, shipped_scenario_path
 from ..util.document import Document, fmt, fmt_joints as _j
 
-__all__ = ["DRIVES_SCENARIO", "DRIVES_LAWS", "DrivesRuns", "run_drives", "drives_section"]
+__all__ = ["DRIVES_SCENARIO", "DRIVES_LAWS", "DRIVES_RUNS", "DrivesRuns", "run_drives",
+           "drives_section"]
 
 DRIVES_SCENARIO = "puma560-drives"
 #: the laws run on it: label -> controller table (gains: the arm file's)
@@ -36,6 +37,9 @@ JOINTS = 3                     # the moved joints (the wrist is held)
 STUCK = 0.05                   # a joint "did not break away": it covered < 5 % of its step
 CHATTER_FREQUENCIES = (8.0, 16.0, 32.0)
 CHATTER_DTS = (1e-3, 5e-4)
+#: the runs :func:`run_drives` makes
+DRIVES_RUNS = (len(DRIVES_LAWS) * len(PLANTS)
+               + (len(CHATTER_FREQUENCIES) + 1) * len(CHATTER_DTS))
 
 
 @dataclass
@@ -63,19 +67,15 @@ def ideal_of(sc: Scenario) -> Scenario:
     return parse_scenario(d, sc.base_dir)
 
 
-def _with_law(sc: Scenario, law: dict) -> Scenario:
-    d = copy.deepcopy(sc.resolved)
-    d["controller"] = dict(law)
-    return parse_scenario(d, sc.base_dir)
-
-
 def run_drives(progress=None) -> DrivesRuns:
     """Run every law of :data:`DRIVES_LAWS` on ``puma560-drives`` and on its ideal twin,
     and the chattering study (sign-SMC, springs of 8, 16 and 32 Hz, two samples)."""
     from ..studies.chattering import chattering_study
     sc = load_scenario(shipped_scenario_path(DRIVES_SCENARIO))
     plants = {"ideal": ideal_of(sc), "drives": sc}
-    trajs = {(label, p): _with_law(plants[p], law).run()
+    # a law's "type" first: it resets the controller table to that law's defaults
+    trajs = {(label, p): plants[p].replace({f"controller.{k}": v
+                                            for k, v in law.items()}).run()
              for label, law in DRIVES_LAWS.items() for p in PLANTS}
     rows, modes = chattering_study(sc.resolved["robot"]["arm"],
                                    frequencies=CHATTER_FREQUENCIES, dts=CHATTER_DTS,

@@ -16,7 +16,7 @@ from ..scenarios.outputs import csv_text, dumps_json
 from .runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LONG_DURATION, LONG_RUN,
                          QUICK_DURATION, ROBUST_CONDITIONS, ROBUST_SEEDS, RUNS, Run)
 from .report import build_report
-from .report_drives import CHATTER_DTS, CHATTER_FREQUENCIES, DRIVES_LAWS, PLANTS, run_drives
+from .report_drives import DRIVES_RUNS, run_drives
 from .report_real import run_real
 from .report_tuned import run_tuned
 from ..scenarios.scenario import Scenario, load_scenario, shipped_scenario_path
@@ -183,12 +183,11 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
         _say(progress, "tuned laws under drive limits and quantised, delayed sensing: "
                        f"evaluated in {time.perf_counter() - t_r:.1f} s")
     t_d = time.perf_counter()
-    n_drives = len(DRIVES_LAWS) * len(PLANTS) + (len(CHATTER_FREQUENCIES) + 1) * len(CHATTER_DTS)
     _say(progress, f"the arm with its drives (puma560-drives) and the chattering study: "
-                   f"{n_drives} runs on the six-joint PUMA (the first compiles its plants "
+                   f"{DRIVES_RUNS} runs on the six-joint PUMA (the first compiles its plants "
                    "and laws, minutes) ...")
     drives = run_drives()
-    _say(progress, f"the arm with its drives and the chattering study: {n_drives} runs in "
+    _say(progress, f"the arm with its drives and the chattering study: {DRIVES_RUNS} runs in "
                    f"{time.perf_counter() - t_d:.1f} s")
     beside.join()
     if "error" in got:

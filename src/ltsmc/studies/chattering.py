@@ -28,8 +28,9 @@ import numpy as np
 
 from ..records.trajectory import atomic_write_text
 
-__all__ = ["ChatterRow", "chattering_reading", "chattering_study", "chattering_table", "dominant_frequency", "springs_for",
-           "transmission_frequency", "transmission_modes", "write_chattering"]
+__all__ = ["ChatterRow", "chattering_reading", "chattering_study", "chattering_table",
+           "dominant_frequency", "springs_for", "transmission_frequency",
+           "transmission_modes", "write_chattering"]
 
 
 @dataclass(frozen=True)
