@@ -27,19 +27,27 @@ def test_a_second_law_on_the_same_arm_builds_only_a_law_unit():
     assert {"ltsmc_law_n", "super_twisting_law_n"} <= laws
 
 
-def test_one_core_serves_a_plant_with_and_without_friction():
-    """The plant's provider and friction are its plant unit's, not the core's: the PUMA
-    with Corke's joint friction, after the PUMA without, adds a plant unit (and the law's
-    own unit) but no core; the friction reaches the runs (the errors differ)."""
+def test_one_core_and_one_plant_unit_serve_a_plant_with_and_without_friction():
+    """The plant's provider is its plant unit's, not the core's, and the plant's friction
+    (its flag, a motor envelope, the friction that sticks) is read by the plant unit at
+    run time: the PUMA with Corke's joint friction, after the PUMA without, adds neither a
+    core nor a plant unit (the law's own unit at most); the friction reaches the runs (the
+    errors differ), and leaving it out is exact (``test_golden``)."""
     smc = _short("paper-smc", **{"reference.time": 0.0})
     plain = smc.run(record_every=1)
     before = set(kernels._units)
     rough = smc.replace({"robot.friction.preset": "corke"}).run(record_every=1)
     added = {k[0] for k in set(kernels._units) - before}
-    assert "core" not in added, added          # (its plant unit may be built already)
-    plants = {k[5] for k in kernels._units if k[0] == "plant" and k[1] == 3}
-    assert plants == {0.0, 1.0}               # the friction flag: two plant units
+    assert not added & {"core", "plant"}, added
     assert not np.array_equal(plain.q, rough.q)
+    # and so does the friction that sticks (a longer friction vector)
+    sticky = smc.replace({"robot.friction": {"model": "stribeck", "coulomb": 10.0,
+                                             "static": 12.0, "viscous": 1.0,
+                                             "stribeck_velocity": 0.01}})
+    before = set(kernels._units)
+    stuck = sticky.run(record_every=1)
+    assert not {k[0] for k in set(kernels._units) - before} & {"core", "plant"}
+    assert not np.array_equal(plain.q, stuck.q)
 
 
 def test_a_batch_of_at_most_32_runs_runs_in_16_lane_blocks_with_the_same_bits(monkeypatch):

@@ -1,7 +1,8 @@
 """``ltsmc warmup``: compile the engine's law-independent units for the shipped arms.
 
 The split engine (:mod:`ltsmc.controllers.buffer`) compiles, once per machine, a *core* per arm shape
-and block width, a *plant* unit per plant provider (with or without friction) and a
+and block width, a *plant* unit per plant provider (rigid or elastic; its friction is read
+at run time) and a
 *model-ops* unit per nominal model; each law then compiles alone in seconds.  ``warmup``
 builds those units ahead of time, for every shipped arm (or the ones named) and both
 block widths the engine chooses (16 lanes for a batch of at most 32 runs, 64 beyond), by

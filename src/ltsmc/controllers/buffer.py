@@ -56,13 +56,14 @@ JIT = dict(error_model="numpy")
 OP_TORQUE, OP_MASS = 0, 1
 
 #: the C signatures: a law ``(ws, r, rd, rdd, dt, o0..o4, diagnose, ops)``, the ops
-#: unit ``(region, op, accel_units)`` and the plant unit ``(ws, friction, h,
-#: substeps)``; pointers travel as int64
+#: unit ``(region, op, accel_units)`` and the plant unit ``(ws, friction, motors, h,
+#: substeps, friction's length, friction flag)``; pointers travel as int64
 LAW_SIG = types.void(types.int64, types.int64, types.int64, types.int64, types.float64,
                      types.int64, types.int64, types.int64, types.int64, types.int64,
                      types.int64, types.int64)
 OPS_SIG = types.void(types.int64, types.int64, types.int64)
-PLANT_SIG = types.void(types.int64, types.int64, types.int64, types.float64, types.int64)
+PLANT_SIG = types.void(types.int64, types.int64, types.int64, types.float64, types.int64,
+                       types.int64, types.float64)
 
 
 @intrinsic

@@ -2,7 +2,8 @@
 
 * :func:`core_for`: the core, a cached ``njit`` dispatcher per arm shape and block
   width;
-* :func:`plant_unit`: the plant's RK4 step (per provider and friction flag), a cached
+* :func:`plant_unit`: the plant's RK4 step (per provider, arm shape, width, rigid or
+  elastic; its friction read at run time), a cached
   ``cfunc`` the core calls once per sample;
 * :func:`ops_unit`: the controller model's operations, a cached ``cfunc``;
 * :func:`law_unit`: one law, a cached ``cfunc`` the core calls once per sample;
@@ -92,51 +93,54 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
     return unit
 
 
-def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float, n_fr: int,
-               width: int, elastic: bool = False, stick: int = 0):
+def plant_unit(n: int, mdh: int, n_pa: int, n_ph: int, width: int, elastic: bool = False):
     """The plant unit of the split engine's core: ``substeps`` RK4 steps of the plant (the
-    explicit PUMA's forward dynamics or an arm's RNEA + CRBA + Cholesky; ``plant_fric``
-    0.0: no friction) on the block buffer's rows (q, qd advanced in place under the torque
-    ``u``, the stages and work rows of :func:`buffer.core_layout`), a cfunc
-    :data:`buffer.PLANT_SIG` ``(ws, friction, motors, h, substeps)`` the core calls once
-    per sample.  Compiled beside the core's own loop (most of a rigid-body core's compile
-    was the plant's).  The same RK4 as the fused kernel's (``providers``): the same bits.
-    ``elastic``: the elastic-joint plant (``providers._rk4_elastic``), its motors' rows
-    at ``motors`` (:data:`providers.XE_ROWS` rows of ``width``).  ``stick``: the friction
-    that sticks (``stages.stick_code``; 0: none, its code left out), LuGre's bristles
-    after the motors' rows (:data:`providers.ZB_ROWS`)."""
+    explicit PUMA's forward dynamics or an arm's RNEA + CRBA + Cholesky) on the block
+    buffer's rows (q, qd advanced in place under the torque ``u``, the stages and work
+    rows of :func:`buffer.core_layout`), a cfunc :data:`buffer.PLANT_SIG` ``(ws, friction,
+    motors, h, substeps, n_fr, pf)`` the core calls once per sample.  Compiled beside the
+    core's own loop (most of a rigid-body core's compile was the plant's).  The same RK4 as
+    the fused kernel's (``providers``): the same bits.  ``elastic``: the elastic-joint
+    plant (``providers._rk4_elastic``), its motors' rows at ``motors``
+    (:data:`providers.XE_ROWS` rows of ``width``).
+
+    What the plant's friction vector holds is read at run time, so one unit serves every
+    plant of its provider and shape: its length ``n_fr`` (a motor envelope, the friction
+    that sticks, ``stages.stick_code``, LuGre's bristles after the motors' rows,
+    :data:`providers.ZB_ROWS`) and the joint friction's flag ``pf`` (0.0 leaves it out,
+    exactly).  These were compile-time constants, and the suite compiled eight plant units
+    of two joints, 20-55 s each on the 2-core first-generation EPYC."""
     from . import providers
-    key = ("plant", int(n), int(mdh), int(n_pa), int(n_ph), float(plant_fric), int(n_fr),
-           int(width), bool(elastic), int(stick))
+    from . import stages
+    key = ("plant", int(n), int(mdh), int(n_pa), int(n_ph), int(width), bool(elastic))
     if key in _units:
         return _units[key]
     folder = _unit_folder("plant", key)
     lay = buffer.core_layout(n, n_pa, n_ph)
-    n_c, mdh_c, pf_c, nfr, LW, rows = int(n), int(mdh), float(plant_fric), int(n_fr), \
-        int(width), lay.rows
+    n_c, mdh_c, LW, rows = int(n), int(mdh), int(width), lay.rows
     o_k, o_pw, o_pa = lay.o_k, lay.o_pw, lay.o_pa
     o_m = o_pw + NW * n_c
     # the RK4 step of the plant (the three take the same arguments)
     step = providers._rk4_elastic if elastic else (
         providers._rk4_explicit if mdh_c == li.EXPLICIT else providers._rk4_rigid)
-    stick_c = int(stick)
-    n_xe = max((providers.XE_ROWS if elastic else 0)
-               + (providers.ZB_ROWS if stick_c == 2 else 0), 1)
+    elastic_c = bool(elastic)
+    n_motor = providers.XE_ROWS if elastic_c else 0
 
-    def plant_fn(ws, pfr, xe, h, substeps):
+    def plant_fn(ws, pfr, xe, h, substeps, n_fr, pf):
         W = numba.carray(buffer.as_ptr(ws), (rows, LW))
+        fr = numba.carray(buffer.as_ptr(pfr), (n_fr,))
+        stick = stages.stick_code(fr, n_c, elastic_c)
+        n_xe = max(n_motor + (providers.ZB_ROWS if stick == 2 else 0), 1)
         step(W[o_pa:o_pa + n_pa], mdh_c, n_c, W[0:n_c], W[n_c:2 * n_c],
              W[6 * n_c:7 * n_c], W[5 * n_c:6 * n_c], h, substeps,
              W[o_k:o_k + 11 * n_c].reshape((11, n_c, LW)),
              W[o_pw:o_m].reshape((NW, n_c, LW)),
              W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), W[o_m + n_c * n_c:o_pa],
-             range(LW), numba.carray(buffer.as_ptr(pfr), (nfr,)), pf_c,
-             numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)), stick_c)
+             range(LW), fr, pf, numba.carray(buffer.as_ptr(xe), (n_xe, n_c, LW)), stick)
 
     plant_fn.__qualname__ = plant_fn.__name__ = "plant_" + folder[6:]
-    with_ = {0: "", 1: " with Stribeck friction", 2: " with LuGre friction"}[stick_c]
     unit = _build_cfunc(plant_fn, buffer.PLANT_SIG, folder,
-                        f"the {'elastic-joint ' if elastic else ''}plant of {n} joints{with_} "
+                        f"the {'elastic-joint ' if elastic else ''}plant of {n} joints "
                         "(once for every law)", f"about {3 * n} s")
     _units[key] = unit
     return unit

@@ -108,8 +108,10 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
     """The block loop of the engine for an arm shape and block ``width``: the core of the
     split engine (:mod:`ltsmc.controllers.buffer`), which calls the law at every sample through the
     address ``law`` (a law unit, :func:`ltsmc.engine.build.law_unit`) with the ops unit's
-    address ``ops``, whatever the law, and the plant unit at ``plant`` for the step (its
-    provider ``mdh`` and ``plant_fric`` unused); or, given ``law_body``
+    address ``ops``, whatever the law, and the plant unit at ``plant`` for the step with
+    the plant's friction flag ``pfric`` (1.0 or 0.0, a run-time argument: one plant unit
+    serves an arm with and without friction; ``mdh`` and ``plant_fric`` unused); or, given
+    ``law_body``
     (``engine.build._law_body`` of one law, its model inline), the fused kernel of that law
     (its plant inline too), which calls it directly.  ``name`` names the generated
     step function (see ``engine.build.kernel_for``).
@@ -139,14 +141,14 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
     # whole RK4 step, so that the plant's dynamics compile beside the core; the fused
     # kernel inlines them
     if law_body is None:
-        def advance(plant, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp,
-                    lanes, fr):
-            buffer.call_void(plant, (ws, fra, xea, h, substeps))
+        def advance(plant, pfric, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp,
+                    Zp, lanes, fr):
+            buffer.call_void(plant, (ws, fra, xea, h, substeps, fr.shape[0], pfric))
     else:
         rk4 = _rk4_explicit if mdh == EXPLICIT else _rk4_rigid
 
-        def advance(plant, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp,
-                    lanes, fr):
+        def advance(plant, pfric, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp,
+                    Zp, lanes, fr):
             rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp, lanes, fr, plant_fric,
                 K, 0)
     advance.__qualname__ = advance.__name__ = f"advance_{name}"
@@ -157,12 +159,13 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                   act_mode, act_lim, act_step, act_alpha, act_vmax, sens_mode, sens_step,
                   sens_par, delay, TAUC, fr, xe0, mk, my0, mdy, k_last,
                   s_off, eta_off, phi, use_phi, FACC, IACC, TAUF, tauf_lo, lo, hi, law,
-                  ops, plant):
+                  ops, plant, pfric):
         """Runs ``lo..hi-1`` in blocks: simulate, record every ``rec_every`` samples (0:
         nothing), accumulate the metrics (``metrics_loop``) into ``FACC, IACC``, and,
         when ``TAUF`` is not empty, keep the full-rate applied torque of runs
         ``tauf_lo..`` in ``TAUF (n_samples, n, runs)``; the law called through ``law``
-        (split) or inline (fused).  ``xe0 (runs, rows n)``: the start of the plant's
+        (split) or inline (fused), the plant unit at ``plant`` with the friction flag
+        ``pfric`` (split; the fused kernel's is ``plant_fric``).  ``xe0 (runs, rows n)``: the start of the plant's
         extra state (an elastic plant's motors, LuGre's bristles: ``run_reference``;
         ``(runs, 0)``: none), rows the plant unit advances; with motors the envelope
         reads their speed, a motor-side encoder their angle."""
@@ -319,8 +322,8 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
                 for i in range(n):
                     for l in lanes:
                         u[i, l] = ta[i, l] + noise[b0 + min(l, nl - 1), kd, i]
-                advance(plant, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp, Mp, Zp,
-                        lanes, fr)
+                advance(plant, pfric, ws, fra, xea, pa, q, qd, u, ta, h, substeps, K, Wp,
+                        Mp, Zp, lanes, fr)
                 n_alive -= stages.check_lanes(q, qd, n, qmax, qdmax, alive, fail, b0, k, nl)
                 if n_alive == 0:
                     break

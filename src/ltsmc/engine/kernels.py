@@ -17,7 +17,7 @@ import numpy as np
 
 from . import blocks
 from . import metrics_loop as ML
-from . import providers, stages
+from . import providers
 from .compiling import (_LLVM_OPTIONS, COMPILE_ERRORS, COMPILED,  # noqa: F401
                          _announce, _compile, _digest, _unit_folder)
 from ..util.kernelcache import cache_base
@@ -128,14 +128,13 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
     fr = np.ascontiguousarray(rest[-2], dtype=np.float64)
     xe0 = np.ascontiguousarray(rest[-1], dtype=np.float64)
     elastic = xe0.shape[1] >= providers.XE_ROWS * n   # an elastic-joint plant's motors
-    stick = stages.stick_code(fr, n, elastic)         # friction that sticks
     rest = (R_, RD, RDD) + tuple(rest[3:-2]) + (fr, xe0)
     # a read-only input (a broadcast view: q0 of a single run) is another numba type, and
     # so another compile of the same kernel: inputs are made writable copies
     call = tuple(np.array(a) if isinstance(a, np.ndarray) and not a.flags.writeable else a
                  for a in (o, G, ph, P, *rest, *margs))
     empty = np.empty((0, 0, 0))
-    sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0, 0, 0, 0))
+    sig = tuple(numba.typeof(a) for a in (*call, empty, 0, 0, 0, 0, 0, 0, 0.0))
     what = f"the engine core for {n} joints (once for every law)"
     if fused:
         kernel, folder = kernel_for(law_n, (n, int(mdh), int(nom_mdh), n_pa, n_ph, *sizes,
@@ -150,8 +149,9 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
         if tuple(sig) not in kernel.overloads:
             _announce(folder, what, f"about {5 * n} s on two cores")  # 12 s: 3, 36 s: 7
             child = _aside(key, folder, sig)
-        pkey = ("plant", n, int(mdh), n_pa, n_ph, float(plant_fric), int(fr.size),
-                int(lanes), elastic, stick)
+        # the plant's friction (its flag, a motor envelope, the friction that sticks) is
+        # read at run time: one plant unit per provider, shape, width, rigid or elastic
+        pkey = ("plant", n, int(mdh), n_pa, n_ph, int(lanes), elastic)
         # a rigid-body plant (RNEA + CRBA + Cholesky, 10-19 s) compiles aside as well; the
         # explicit PUMA's (2 s) compiles here, quicker than a child process starts; one
         # built in this process already is not looked for on disk (a tuning calls this
@@ -178,7 +178,7 @@ def run_fast(law_n, args: tuple, margs: ML.MetricArgs, chunks: list[tuple[int, i
 
     def one(lo: int, hi: int) -> None:
         tauf = np.empty((n_samples, n, hi - lo)) if keep_tau else empty
-        kernel(*call, tauf, lo, lo, hi, law_addr, ops_addr, plant_addr)
+        kernel(*call, tauf, lo, lo, hi, law_addr, ops_addr, plant_addr, plant_fric)
         if on_done is not None:
             on_done(lo, hi, tauf)
 

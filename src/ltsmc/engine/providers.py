@@ -34,15 +34,19 @@ def _explicit_rows(P, Y1, Y2, W0, W1, W2, U0, U1, U2, A0, A1, A2, lanes):
 def _plant_explicit(pa, mdh, n, q, qd, u, out, Z, M, W, lanes, fr, pf):
     """The explicit PUMA plant's forward dynamics on ``lanes`` with the joint friction
     ``fr`` (``ltsmc.plant.friction``); ``pf`` 0.0 leaves the friction out (exactly: the plant
-    has none).  The friction is formed in ``Z`` in a loop of its own (its ``tanh`` is a
-    libm call, which would keep the dynamics loop scalar)."""
-    v = u
+    has none).  The torque less the friction is formed in ``Z`` in a loop of its own (its
+    ``tanh`` is a libm call, which would keep the dynamics loop scalar); without friction
+    ``Z`` is a copy of ``u`` (``pf`` is a run-time value in the plant unit: one call of
+    the dynamics on one array type)."""
     if pf != 0.0:
         for i in range(3):
             for c in lanes:
                 Z[i, c] = u[i, c] - stages.friction_torque(fr, i, qd[i, c])
-        v = Z
-    _explicit_rows(pa, q[1], q[2], qd[0], qd[1], qd[2], v[0], v[1], v[2], out[0], out[1],
+    else:
+        for i in range(3):
+            for c in lanes:
+                Z[i, c] = u[i, c]
+    _explicit_rows(pa, q[1], q[2], qd[0], qd[1], qd[2], Z[0], Z[1], Z[2], out[0], out[1],
                    out[2], lanes)
 
 
@@ -106,7 +110,7 @@ def _make_rk4(plant, name: str):
         the stage torque.  With a motor envelope in ``fr`` (``stages.ENV``), the stage
         torque is ``u + (clip(ta) - ta)``: the drive's output ``ta`` (held in ``u`` with the
         disturbance) within the envelope at the stage's speed (``stages.envelope_clip``);
-        without, ``u``.  ``stick`` (0: none; a compile-time constant in a plant unit): the
+        without, ``u``.  ``stick`` (0: none; read from ``fr`` at run time in a plant unit): the
         friction that sticks (``stages.stick_code``) at the stage's speed, subtracted from
         the stage torque, LuGre's bristles in ``X`` (:data:`ZB_ROWS` rows; ``X`` unused
         otherwise).

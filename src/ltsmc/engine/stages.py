@@ -207,11 +207,12 @@ def friction_torque(fr, i, v):
     return fr[1 + i] * v + fr[4 + i] * np.tanh(v / fr[7])
 
 
-def stick_code(fr, n: int, elastic: bool) -> int:
+@register_jitable(error_model="numpy")
+def stick_code(fr, n, elastic):
     """The friction model that sticks in the plant's vector ``fr`` (0: none, else
     ``ltsmc.plant.friction.STRIBECK`` or ``LUGRE``): its block, ``1 + 7 n`` entries, follows
     the motor envelope (``fr[ENV + 2 n]``) and precedes an elastic plant's transmission
-    (``3 n``)."""
+    (``3 n``).  Read at run time by the plant unit, and by the numpy loop."""
     return int(fr[ENV + 2 * n]) if fr.shape[0] > ENV + (5 if elastic else 2) * n else 0
 
 
