@@ -11,12 +11,15 @@ from ltsmc.util.validation import ParameterError
 from ltsmc.plant.actuators import PUMA560_PEAK_TORQUE, Actuator
 from ltsmc.controllers import SMC
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+from ltsmc.plant.references import Step
 from ltsmc.records.metrics import metrics_from_samples
 from ltsmc.records.trajectory import Trajectory
 
 NOISE = BandLimitedWhiteNoise(rms=2.0)
 STRONG = SMC(K=(300.0, 300.0, 300.0))          # asks for more than the drives give
-KW = dict(duration=2.0, batch=2, disturbance=NOISE, seed=4)
+# the paper's step, at 0.2 s instead of 1 s: the drives bind from the step on (the
+# fast = reference comparison runs the numpy loop, 10 ms a sample)
+KW = dict(duration=0.8, batch=2, disturbance=NOISE, seed=4, reference=Step(time=0.2))
 
 CASES = {
     "limit": Actuator(torque_limit="puma560"),

@@ -6,6 +6,7 @@ import pytest
 from ltsmc.controllers import LTSMC, SMC, AdaptiveSMC, ComputedTorque, SuperTwisting
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise, SinusoidalDisturbance
 from ltsmc.models import Puma560
+from ltsmc.plant.references import Step
 from ltsmc.engine.run import simulate
 from ltsmc.util.validation import ParameterError
 
@@ -97,7 +98,7 @@ def test_alpha_on_boundary_layer_with_alpha_held_is_smc_with_that_layer(alpha):
     lt = LTSMC(switching="sat", phi=phi, alpha_on="boundary-layer", alpha_law="clip",
                alpha_bounds=(alpha, alpha))
     smc = SMC(switching="sat", phi=tuple(alpha * p for p in phi))
-    kw = dict(duration=0.8, disturbance=NOISE, seed=2, batch=3)
+    kw = dict(duration=0.5, disturbance=NOISE, seed=2, batch=3, reference=Step(time=0.2))
     for engine in ("fast", "reference"):
         a, b = simulate(lt, engine_name=engine, **kw), simulate(smc, engine_name=engine, **kw)
         np.testing.assert_array_equal(a.q, b.q)
@@ -127,7 +128,6 @@ def test_ltsmc_with_large_k_alpha_is_sign_switching_smc():
     assert np.all(lt.diagnostics["alpha"][0, STEP_ROW:] == 1.0)
     np.testing.assert_array_equal(lt.q, smc.q)
     np.testing.assert_array_equal(lt.tau, smc.tau)
-    from ltsmc.plant.references import Step
     kw = dict(duration=5.0, disturbance=NOISE, seed=4, reference=Step(time=0.0))
     lt = simulate(LTSMC(K_alpha=10.0), **kw)
     np.testing.assert_array_equal(lt.q, simulate(SMC(switching="sign"), **kw).q)

@@ -162,8 +162,9 @@ def test_both_engines_agree_with_the_envelope_bound(arm_name):
                phi=[0.5] * 2)
     act = Actuator(torque_limit=[30.0, 10.0], stall_torque=[45.0, 12.0],
                    no_load_speed=[2.0, 3.0], joints=2)
-    runs = [simulate(ctrl, Step(final=[1.5, -1.0], joints=2), None, arm, actuator=act,
-                     sensor=Sensor(delay=1, joints=2), duration=1.5, batch=2,
+    step = Step(final=[1.5, -1.0], time=0.1, joints=2)
+    runs = [simulate(ctrl, step, None, arm, actuator=act,
+                     sensor=Sensor(delay=1, joints=2), duration=0.6, batch=2,
                      engine_name=e) for e in ("reference", "fast")]
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
     np.testing.assert_array_equal(runs[0].tau, runs[1].tau)
@@ -172,9 +173,9 @@ def test_both_engines_agree_with_the_envelope_bound(arm_name):
                                    rtol=1e-9, err_msg=f)
     peak = runs[1].metrics.peak_speed[0]
     assert np.all(peak < np.array([2.0, 3.0])), peak
-    free = simulate(ctrl, Step(final=[1.5, -1.0], joints=2), None, arm,
+    free = simulate(ctrl, step, None, arm,
                     actuator=Actuator(torque_limit=[30.0, 10.0], joints=2),
-                    sensor=Sensor(delay=1, joints=2), duration=1.5, batch=2)
+                    sensor=Sensor(delay=1, joints=2), duration=0.6, batch=2)
     assert np.any(free.metrics.peak_speed[0] > np.array([2.0, 3.0])), \
         free.metrics.peak_speed[0]
     assert runs[1].info["actuator"]["no_load_speed"] == [2.0, 3.0]

@@ -20,8 +20,10 @@ from ltsmc.explore.measure import CHROMIUM_ARGS               # noqa: E402
 from test_explore import Server                               # noqa: E402
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine "
-                                "(Debian's package chromium; .ci/run installs it)")
+pytestmark = [pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine "
+                                 "(Debian's package chromium; .ci/run installs it)"),
+              # one worker opens the page (the module's fixture) for all its tests
+              pytest.mark.xdist_group("explore-browser")]
 
 ARGS = CHROMIUM_ARGS            # the flags a sandboxed machine with a closed network needs
 

@@ -11,6 +11,7 @@ from ltsmc.util.validation import ParameterError
 from ltsmc.controllers import SMC
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise
 from ltsmc.plant.friction import CORKE_PUMA560, JointFriction
+from ltsmc.plant.references import Step
 
 FR = JointFriction.preset("corke")
 KW = dict(duration=2.0, disturbance=BandLimitedWhiteNoise(rms=2.0), seed=1)
@@ -34,13 +35,16 @@ def test_corke_values_are_referred_to_the_joint_side():
 
 
 def test_friction_changes_the_run_and_both_engines_agree():
-    a = simulate(CTRL, friction=FR, batch=2, **KW)
-    b = simulate(CTRL, friction=FR, batch=2, engine_name="reference", **KW)
+    # the paper's step at 0.2 s, not 1 s: the same second after it, 0.8 s less of the
+    # numpy loop
+    kw = {**KW, "duration": 1.2, "reference": Step(time=0.2)}
+    a = simulate(CTRL, friction=FR, batch=2, **kw)
+    b = simulate(CTRL, friction=FR, batch=2, engine_name="reference", **kw)
     # numba's tanh is libm's, numpy's its own: equal to rounding, not bit for bit
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
-    none = simulate(CTRL, batch=2, **KW)
+    none = simulate(CTRL, batch=2, **kw)
     assert np.abs(a.q - none.q).max() > 0.1
-    zero = simulate(CTRL, friction=JointFriction(), batch=2, **KW)
+    zero = simulate(CTRL, friction=JointFriction(), batch=2, **kw)
     np.testing.assert_array_equal(zero.q, none.q)      # zero friction is the old path
 
 

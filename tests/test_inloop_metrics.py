@@ -65,7 +65,8 @@ def test_metrics_use_every_sample_whatever_is_recorded():
 
 
 def test_reference_engine_metrics_equal_fast_engine_metrics():
-    kw = dict(disturbance=NOISE, duration=3.0, batch=2, seed=4, record_every=7)
+    kw = dict(disturbance=NOISE, duration=1.5, batch=2, seed=4, record_every=7,
+              reference=Step(time=0.3))            # the paper's step, at 0.3 s (not 1 s)
     fast = simulate(SMC(switching="sign"), **kw)
     ref = simulate(SMC(switching="sign"), engine_name="reference", **kw)
     np.testing.assert_array_equal(fast.q, ref.q)
@@ -107,21 +108,21 @@ def test_a_diverged_run_keeps_the_rest_of_its_batch():
 def test_an_arm_records_only_what_is_asked_and_its_metrics_use_every_sample():
     """On a generic arm (planar-2) as on the PUMA: the metrics are the same whether every
     sample, every tenth or none is recorded, on one thread or two, and equal the
-    reference engine's from its full-rate record; a metrics-only run of 256 x 10 s holds
-    no full-rate record (q, qd, tau, d: 4 x 256 x 10001 x 2 doubles, 164 MB), only its
+    reference engine's from its full-rate record; a metrics-only run of 256 x 2 s holds
+    no full-rate record (q, qd, tau, d: 4 x 256 x 2001 x 2 doubles, 33 MB), only its
     inputs (the held disturbance) and a chunk of torque for the spectra."""
     import tracemalloc
 
     from ltsmc import arms
     arm = arms.load("planar-2")
     ref = Step(final=(1.0, 0.5), time=0.2, joints=2)
-    kw = dict(reference=ref, disturbance=NOISE, duration=1.0, batch=40, seed=2)
+    kw = dict(reference=ref, disturbance=NOISE, duration=0.6, batch=40, seed=2)
     full = simulate(SMC(model=arm), **kw)
     thin = simulate(SMC(model=arm), record_every=10, **kw)
     only = simulate_metrics(SMC(model=arm), threads=2, **kw)
     one = simulate_metrics(SMC(model=arm), threads=1, **kw)
     oracle = simulate(SMC(model=arm), engine_name="reference", **kw)
-    assert thin.q.shape == (40, 101, 2) and thin.info["engine"] == "fast"
+    assert thin.q.shape == (40, 61, 2) and thin.info["engine"] == "fast"
     np.testing.assert_array_equal(thin.q, full.q[:, ::10])
     np.testing.assert_array_equal(thin.tau, full.tau[:, ::10])
     for name in METRIC_FIELDS:
@@ -130,7 +131,7 @@ def test_an_arm_records_only_what_is_asked_and_its_metrics_use_every_sample():
     assert_metrics_equal(only, full.metrics, rtol=1e-12)
     assert_metrics_equal(full.metrics, oracle.metrics)
     assert_metrics_equal(full.metrics, metrics_from_samples(full))
-    long = {**kw, "duration": 10.0, "batch": 256}
+    long = {**kw, "duration": 2.0, "batch": 256}
 
     def peak(fn, *args, **kwargs) -> int:
         tracemalloc.start()
@@ -142,7 +143,7 @@ def test_an_arm_records_only_what_is_asked_and_its_metrics_use_every_sample():
 
     recorded = peak(simulate, SMC(model=arm), **long)
     metrics_only = peak(simulate_metrics, SMC(model=arm), **long)
-    assert recorded > 164e6
+    assert recorded > 4 * 256 * 2001 * 2 * 8
     assert metrics_only < 0.4 * recorded, (metrics_only, recorded)
 
 

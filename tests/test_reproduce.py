@@ -10,6 +10,10 @@ import numpy as np
 import pytest
 
 from ltsmc.cli import main
+
+# one worker runs `reproduce --quick` (the module's fixture, 50 s on the 2-core
+# first-generation EPYC) for every test here; under `--dist load` each worker ran it
+pytestmark = pytest.mark.xdist_group("reproduce")
 from ltsmc.paper.reproduce import CSV_FIELDS
 
 

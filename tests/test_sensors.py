@@ -310,7 +310,7 @@ def test_both_engines_agree_with_every_stage_on(arm):
         kw = dict(actuator=Actuator(torque_limit=[30.0, 10.0], speed_limit=[2.0, 3.0],
                                     joints=2))
     runs = [simulate(ctrl, ref, None, plant, sensor=sen, measurement=meas, engine_name=e,
-                     duration=1.0, batch=2, **kw) for e in ("reference", "fast")]
+                     duration=0.5, batch=2, **kw) for e in ("reference", "fast")]
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
     np.testing.assert_array_equal(runs[0].tau, runs[1].tau)
     for f in ("tv_per_s", "peak_speed", "itae", "saturation_fraction"):

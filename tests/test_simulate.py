@@ -54,9 +54,10 @@ def _fall(substeps: int, engine_name: str, duration: float = 0.5, dt: float = 0.
 @pytest.mark.parametrize("engine_name", ["fast", "reference"])
 def test_the_engines_rk4_converges_with_order_four(engine_name):
     """The order of the integrator both engines run (``providers._rk4``), measured on the
-    engines themselves: the final state of a fall against a 400-substep reference, as the
-    substeps double (h = 50 ms ... 6.25 ms)."""
-    ref = _fall(400, engine_name)
+    engines themselves: the final state of a fall against a 64-substep reference (h =
+    0.78 ms: its own error is 8**4 times below the finest step's), as the substeps double
+    (h = 50 ms ... 6.25 ms)."""
+    ref = _fall(64, engine_name)
     final = np.concatenate([ref.q[0, -1], ref.qd[0, -1]])
     assert np.abs(ref.q[0, -1] - ref.q[0, 0]).max() > 0.1          # the arm really falls
     subs = np.array([1, 2, 4, 8])
@@ -86,16 +87,19 @@ def test_unforced_motion_conserves_energy():
 
 
 def test_work_energy_balance_with_torque():
-    """dE/dt = qd . tau: the energy gained equals the work of a constant torque."""
+    """dE/dt = qd . tau: the energy gained equals the work of a constant torque (the work
+    integrated by Simpson's rule, O(h^4) like the RK4: measured 8.9e-12 J at h = 0.5 ms
+    over a 7.6 J swing; the trapezoid rule needed h = 0.1 ms for 7e-8 J)."""
+    from scipy.integrate import cumulative_simpson
     model = Puma560()
     tau = np.array([3.0, -20.0, 4.0])
-    h = 1e-4
+    h = 5e-4
     x = free_motion(h, 1.0, tau=tuple(tau))
     E = model.energy(x[:, :3], x[:, 3:])
     power = x[:, 3:] @ tau
-    work = np.concatenate([[0.0], np.cumsum(0.5 * h * (power[1:] + power[:-1]))])
+    work = cumulative_simpson(power, dx=h, initial=0.0)
     assert np.abs(E - E[0]).max() > 1.0
-    np.testing.assert_allclose(E - E[0], work, atol=1e-6)
+    np.testing.assert_allclose(E - E[0], work, rtol=0, atol=1e-9)
 
 
 def test_substeps_converge_on_paper_scenario():
@@ -134,7 +138,8 @@ CONTROLLERS = [SMC(), SMC(switching="sign", surface="pid"), LTSMC(),
 @pytest.mark.parametrize("ctrl", CONTROLLERS, ids=lambda c: type(c).__name__)
 def test_fast_engine_equals_reference_engine(ctrl):
     """Bit for bit: the compiled lanes perform numpy's IEEE operations (no fastmath)."""
-    kw = dict(duration=1.5, disturbance=NOISE, batch=3, seed=7, uncertainty=Tolerance())
+    kw = dict(duration=0.6, disturbance=NOISE, batch=3, seed=7, uncertainty=Tolerance(),
+              reference=Step(time=0.2))            # the paper's step, at 0.2 s (not 1 s)
     fast = simulate(ctrl, engine_name="fast", **kw)
     ref = simulate(ctrl, engine_name="reference", **kw)
     assert fast.info["engine"] == "fast" and ref.info["engine"] == "reference"
@@ -277,7 +282,7 @@ def test_payload_changes_the_plant_not_the_controller():
 
 def test_measurement_noise_is_seen_by_the_controller_only():
     from ltsmc.plant.disturbances import MeasurementNoise
-    kw = dict(duration=1.5, disturbance=NOISE, seed=5, batch=3)
+    kw = dict(duration=0.5, disturbance=NOISE, seed=5, batch=3)
     clean = simulate(SMC(), **kw)
     zero = simulate(SMC(), measurement=MeasurementNoise(), **kw)
     np.testing.assert_array_equal(clean.q, zero.q)            # zero noise changes nothing

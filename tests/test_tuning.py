@@ -373,7 +373,9 @@ def test_a_batch_of_candidates_equals_each_candidate_alone(law, arm_name):
     for f in METRIC_FIELDS:
         np.testing.assert_array_equal(getattr(both, f)[1:], getattr(alone, f), err_msg=f)
     if law in ("adaptive-smc", "smc") and arm_name == "puma560":   # the reference
-        # engine's metric path too (on an arm both engines take metrics from the samples)
+        # engine's metric path too (on an arm both engines take metrics from the samples),
+        # over the step's first 0.4 s (the numpy loop takes 10 ms a sample)
+        kw = {**kw, "duration": 0.6}
         ref = simulate_metrics(a, runs=[2, 2], gains=np.stack([a.gains_vector(),
                                                                b.gains_vector()]),
                                engine_name="reference", **kw)

@@ -14,6 +14,7 @@ from ltsmc import arms
 from ltsmc import simulate
 from ltsmc.util.validation import ParameterError
 from ltsmc.plant.disturbances import BandLimitedWhiteNoise
+from ltsmc.plant.references import Step
 from ltsmc.engine.blocks import NotCompiledError
 from ltsmc.scenarios.scenario import load_scenario
 
@@ -26,7 +27,8 @@ NOISE = BandLimitedWhiteNoise(rms=2.0)
 
 
 def test_own_law_fast_equals_reference_on_the_paper_benchmark():
-    kw = dict(duration=2.0, batch=2, disturbance=NOISE, seed=1)
+    kw = dict(duration=0.6, batch=2, disturbance=NOISE, seed=1,
+              reference=Step(time=0.2))            # the paper's step, at 0.2 s (not 1 s)
     fast = simulate(IntegralSMC(), **kw)
     ref = simulate(IntegralSMC(), engine_name="reference", **kw)
     assert fast.info["engine"] == "fast" and ref.info["engine"] == "reference"
@@ -47,7 +49,6 @@ def test_own_law_with_ki_zero_is_the_shipped_smc_on_the_puma():
 
 def test_own_law_runs_on_a_generic_arm():
     arm = arms.load("planar-2")
-    from ltsmc.plant.references import Step
     ref = Step(final=(1.0, 0.5), time=0.2, joints=2)
     a = simulate(IntegralSMC(model=arm, ki=1.0), reference=ref, duration=1.0)
     b = simulate(IntegralSMC(model=arm, ki=1.0), reference=ref, duration=1.0,
@@ -183,7 +184,6 @@ def test_a_user_law_reaching_tanh_gets_tanh_in_the_compiled_engine():
     sat: the compiled run equals numpy's (which always has tanh) to rounding (numpy's
     tanh and libm's differ by an ulp), and differs from sat."""
     arm = arms.load("planar-2")
-    from ltsmc.plant.references import Step
     kw = dict(reference=Step(final=(1.0, 0.5), time=0.1, joints=2), duration=0.6, batch=2,
               disturbance=NOISE, seed=3)
     g = dict(model=arm, lam=2.0, ki=0.0, phi=0.5)
@@ -220,7 +220,6 @@ class OldFormIntegralSMC(IntegralSMC):
 @pytest.mark.parametrize("engine", ["reference", pytest.param("fast", marks=pytest.mark.slow)])
 def test_a_law_in_the_older_positional_form_still_runs_and_equals_the_new_form(engine):
     arm = arms.load("planar-2")
-    from ltsmc.plant.references import Step
     kw = dict(reference=Step(final=(1.0, 0.5), time=0.1, joints=2), duration=0.5, batch=2,
               disturbance=NOISE, seed=5, engine_name=engine)
     old = simulate(OldFormIntegralSMC(model=arm, ki=2.0), **kw)

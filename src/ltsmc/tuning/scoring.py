@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 
-from ..engine.blocks import LANES
+from ..engine.blocks import block_width
 from ..records.metrics import METRIC_FIELDS, StepMetrics
 from ..engine.run import simulate_metrics
 from .spec import Tuning
@@ -57,14 +57,18 @@ def _score(tu: Tuning, m: StepMetrics, pop: int) -> tuple[np.ndarray, np.ndarray
     return obj, feas, told, summaries
 
 
-#: the block width of every batch a tuning runs (see :func:`_evaluate`)
-TUNING_LANES = LANES
+def tuning_lanes() -> int:
+    """The block width of every batch a tuning runs (see :func:`_evaluate`): the engine's
+    wide block (``LANES``), or the width ``$LTSMC_LANES`` fixes for every batch
+    (``engine.blocks.block_width``; the test suite's 16, so that its tunings and its
+    other runs share one set of compiled units).  Results do not depend on it."""
+    return block_width(2 ** 31)
 
 
 def _evaluate(tu: Tuning, law: str, candidates: list[np.ndarray], runs: list[int]
               ) -> StepMetrics:
     """One batch: every candidate on every run in ``runs`` (candidate-major), in blocks
-    of :data:`TUNING_LANES` whatever its size: a generation (16 candidates x 4 runs) and
+    of :func:`tuning_lanes` whatever its size: a generation (16 candidates x 4 runs) and
     an evaluation (one candidate x 20-32 runs) then run on one set of compiled units (a
     narrow block for the small batch had compiled every unit a second time: a cold
     tuning of two laws compiled 26 s instead of 13 s)."""
@@ -74,7 +78,7 @@ def _evaluate(tu: Tuning, law: str, candidates: list[np.ndarray], runs: list[int
     G = np.concatenate([np.repeat(c.gains_vector()[None, :], len(runs), axis=0)
                         for c in ctrls])
     return simulate_metrics(**first.setup(), runs=runs * len(candidates),
-                            raise_on_failure=False, gains=G, lanes=TUNING_LANES)
+                            raise_on_failure=False, gains=G, lanes=tuning_lanes())
 
 
 def convergence(trace: list[float]) -> dict:

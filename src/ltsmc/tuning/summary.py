@@ -146,7 +146,7 @@ def _disguise(tu: Tuning, law: str, best: dict, eval_runs: list[int],
     if found is None:
         return None
     other = tu.base.replace({**found["changes"], "simulation.batch": 1})
-    m = other.run_metrics(runs=eval_runs, raise_on_failure=False, lanes=S.TUNING_LANES)
+    m = other.run_metrics(runs=eval_runs, raise_on_failure=False, lanes=S.tuning_lanes())
     a, b = tu.objective_per_run(own), tu.objective_per_run(m)
     da, db, p = describe(a), describe(b), paired(b, a)          # own - other
 
@@ -167,7 +167,7 @@ def disguise_of(sc, runs: list[int], chunk: int = 16) -> dict | None:
     parts: dict[str, list] = {k: [] for k in keys}
     try:
         for i in range(0, len(runs), chunk):
-            tr = full.run(runs=runs[i:i + chunk], lanes=S.TUNING_LANES)
+            tr = full.run(runs=runs[i:i + chunk], lanes=S.tuning_lanes())
             after = tr.t >= float(getattr(sc.reference, "time", tr.t[0]))
             for k in keys:
                 parts[k].append(tr.diagnostics[k][:, after])
