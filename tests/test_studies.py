@@ -78,7 +78,7 @@ def test_the_default_chunk_is_the_engines_block():
 
 
 def test_killed_study_resumes_without_losing_or_duplicating_runs(tmp_path):
-    study = _write(tmp_path, seeds=120, chunk=2, duration=1.0)
+    study = _write(tmp_path, seeds=120, chunk=2, duration=0.4)   # ends before the step at 1 s
     killed = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "ltsmc.cli", "study", str(study), "--out",
                              str(killed), "--quiet"], stdout=subprocess.DEVNULL,
@@ -256,7 +256,7 @@ def test_numeric_grid_axis_gets_a_curve_and_payload_is_a_valid_axis(tmp_path):
 
 @pytest.mark.parametrize("sig, workers", [(signal.SIGINT, 2), (signal.SIGTERM, 1)])
 def test_interrupt_stops_cleanly_and_says_how_to_resume(tmp_path, sig, workers):
-    study = _write(tmp_path, seeds=200, chunk=2, duration=1.0)
+    study = _write(tmp_path, seeds=200, chunk=2, duration=0.4)   # ends before the step at 1 s
     out = tmp_path / "stopped"
     # the study gets SIGINT's default disposition: started from a background job (`cmd &`
     # in a non-interactive shell, as a CI script may be), it would inherit SIGINT ignored,
