@@ -165,10 +165,10 @@ def _make_core_loop(n: int, mdh: int, n_pa: int, n_ph: int, plant_fric: float,
         when ``TAUF`` is not empty, keep the full-rate applied torque of runs
         ``tauf_lo..`` in ``TAUF (n_samples, n, runs)``; the law called through ``law``
         (split) or inline (fused), the plant unit at ``plant`` with the friction flag
-        ``pfric`` (split; the fused kernel's is ``plant_fric``).  ``xe0 (runs, rows n)``: the start of the plant's
-        extra state (an elastic plant's motors, LuGre's bristles: ``run_reference``;
-        ``(runs, 0)``: none), rows the plant unit advances; with motors the envelope
-        reads their speed, a motor-side encoder their angle."""
+        ``pfric`` (split; the fused kernel's is ``plant_fric``).  ``xe0 (runs, rows
+        n)``: the start of the plant's extra state (an elastic plant's motors, LuGre's
+        bristles: ``run_reference``; ``(runs, 0)``: none), rows the plant unit advances;
+        with motors the envelope reads their speed, a motor-side encoder their angle."""
         n_samples = R_.shape[0]
         h = dt / substeps
         n_meas = meas.shape[1]
