@@ -26,6 +26,19 @@ SMALL_BATCH = 32
 WIDTH_ENV = "LTSMC_LANES"
 
 
+def fixed_width() -> int | None:
+    """The block width ``$LTSMC_LANES`` (:data:`WIDTH_ENV`) fixes for every batch, or None
+    when it is not set; a value not in :data:`WIDTHS` is an error naming them."""
+    import os
+    fixed = os.environ.get(WIDTH_ENV)
+    if not fixed:
+        return None
+    if fixed not in {str(w) for w in WIDTHS}:
+        raise ParameterError(WIDTH_ENV, "must be one of " + ", ".join(
+            str(w) for w in WIDTHS) + " (runs per block of the compiled engine)", fixed)
+    return int(fixed)
+
+
 def block_width(n_runs: int) -> int:
     """The block width of a batch of ``n_runs`` when the caller names none: a block
     computes all its lanes however few runs it holds, so a small batch runs in blocks of
@@ -34,14 +47,9 @@ def block_width(n_runs: int) -> int:
     of 15 us, and 32 runs fill two 16-lane blocks, one per core), a larger one in blocks of
     :data:`LANES`; ``$LTSMC_LANES`` (:data:`WIDTH_ENV`), when set, for every batch.
     Results do not depend on it."""
-    import os
-    fixed = os.environ.get(WIDTH_ENV)
-    if fixed:
-        if fixed not in {str(w) for w in WIDTHS}:
-            from ..util.validation import ParameterError
-            raise ParameterError(WIDTH_ENV, "must be one of " + ", ".join(
-                str(w) for w in WIDTHS) + " (runs per block of the compiled engine)", fixed)
-        return int(fixed)
+    fixed = fixed_width()
+    if fixed is not None:
+        return fixed
     return NARROW if n_runs <= SMALL_BATCH else LANES
 
 

@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 
-from ..engine.blocks import block_width
+from ..engine.blocks import LANES, fixed_width
 from ..records.metrics import METRIC_FIELDS, StepMetrics
 from ..engine.run import simulate_metrics
 from .spec import Tuning
@@ -60,9 +60,10 @@ def _score(tu: Tuning, m: StepMetrics, pop: int) -> tuple[np.ndarray, np.ndarray
 def tuning_lanes() -> int:
     """The block width of every batch a tuning runs (see :func:`_evaluate`): the engine's
     wide block (``LANES``), or the width ``$LTSMC_LANES`` fixes for every batch
-    (``engine.blocks.block_width``; the test suite's 16, so that its tunings and its
+    (``engine.blocks.fixed_width``; the test suite's 16, so that its tunings and its
     other runs share one set of compiled units).  Results do not depend on it."""
-    return block_width(2 ** 31)
+    fixed = fixed_width()
+    return LANES if fixed is None else fixed
 
 
 def _evaluate(tu: Tuning, law: str, candidates: list[np.ndarray], runs: list[int]
