@@ -52,8 +52,9 @@ JIT = dict(error_model="numpy")
 # This module's functions are compiled into the units (its text names njit and
 # register_jitable, so the kernels' cache key covers it).
 
-#: the model ops (the ``op`` argument of the ops unit)
-OP_TORQUE, OP_MASS = 0, 1
+#: the model ops (the ``op`` argument of the ops unit): the torque, the mass matrix, the
+#: sliding laws' tail (the torque and ``S``; with ``_DIAG`` ``V`` and ``eta`` as well)
+OP_TORQUE, OP_MASS, OP_SLIDING, OP_SLIDING_DIAG = 0, 1, 2, 3
 
 #: the C signatures: a law ``(ws, r, rd, rdd, dt, o0..o4, diagnose, ops)``, the ops
 #: unit ``(region, op, accel_units)`` and the plant unit ``(ws, friction, motors, h,
@@ -122,6 +123,9 @@ class SplitModel(NamedTuple):
     QX: np.ndarray          # (n, lanes) the call's q
     QDX: np.ndarray         # (n, lanes) the call's qd
     TX: np.ndarray          # (n, lanes) the call's torque
+    KX: np.ndarray          # (n, lanes) the sliding tail's switching gains
+    VX: np.ndarray          # (1, lanes) its V
+    EX: np.ndarray          # (n, lanes) its reaching rates eta
 
 
 class CoreLayout(NamedTuple):
@@ -143,8 +147,8 @@ class CoreLayout(NamedTuple):
 
 
 def ops_rows(n: int, n_ph: int) -> tuple[int, ...]:
-    """Offsets inside the ops unit's region: params, W, A, RB, S, T, M, QX, QDX, TX, and
-    the region's rows."""
+    """Offsets inside the ops unit's region: params, W, A, RB, S, T, M, QX, QDX, TX, KX,
+    VX, EX, and the region's rows."""
     o_p = 0
     o_w = o_p + n_ph
     o_a = o_w + NW * n
@@ -155,7 +159,11 @@ def ops_rows(n: int, n_ph: int) -> tuple[int, ...]:
     o_qx = o_m + n * n
     o_qdx = o_qx + n
     o_tx = o_qdx + n
-    return (o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, o_tx + n)
+    o_kx = o_tx + n
+    o_vx = o_kx + n
+    o_ex = o_vx + 1
+    return (o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, o_kx, o_vx, o_ex,
+            o_ex + n)
 
 
 def core_layout(n: int, n_pa: int, n_ph: int) -> CoreLayout:
@@ -184,6 +192,25 @@ def split_torque_of(m, q, qd, tau, accel_units, lanes):
     copy_rows(qd, m.QDX, m.n, lanes)
     call_void(m.ops, (m.region, OP_TORQUE, np.int64(accel_units)))
     copy_rows(m.TX, tau, m.n, lanes)
+
+
+@register_jitable(**JIT)
+def split_sliding_tail(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes,
+                       diagnose):
+    """``interface.sliding_tail`` through the ops unit (one call: the torque, and with
+    ``diagnose`` the mass matrix, ``V`` and ``eta``); ``S`` is in its rows already."""
+    copy_rows(q, m.QX, m.n, lanes)
+    copy_rows(qd, m.QDX, m.n, lanes)
+    if diagnose:
+        copy_rows(k, m.KX, m.n, lanes)
+        call_void(m.ops, (m.region, OP_SLIDING_DIAG, np.int64(accel_units)))
+    else:
+        call_void(m.ops, (m.region, OP_SLIDING, np.int64(accel_units)))
+    copy_rows(m.TX, tau, m.n, lanes)
+    copy_rows(m.S, S_out, m.n, lanes)
+    if diagnose:
+        copy_rows(m.VX, V_out, 1, lanes)
+        copy_rows(m.EX, eta_out, m.n, lanes)
 
 
 @register_jitable(**JIT)

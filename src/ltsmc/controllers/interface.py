@@ -268,10 +268,10 @@ def sliding_output(m, c, k, accel_units, S_out, V_out, eta_out, lanes):
                  c.diagnose)
 
 
-@register_jitable(**JIT)
 def sliding_tail(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes, diagnose):
     """:func:`sliding_output` on explicit arrays; ``diagnose`` False leaves ``V`` and
-    ``eta`` as they were (``Context.diagnose``)."""
+    ``eta`` as they were (``Context.diagnose``).  In a split-engine law (its model a
+    :class:`~ltsmc.controllers.buffer.SplitModel`) it is one call of the ops unit."""
     kind, n, ph, W, A, RB, S, T, M = m[:9]
     torque_of(m, q, qd, tau, accel_units, lanes)
     for i in range(n):
@@ -280,12 +280,26 @@ def sliding_tail(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes, di
     if not diagnose:            # V and eta read by nobody at this sample: no CRBA for them
         return
     mass_matrix(m, lanes)
+    sliding_diagnostics(m, k, accel_units, V_out, eta_out, lanes)
+
+
+@register_jitable(**JIT)
+def sliding_diagnostics(m, k, accel_units, V_out, eta_out, lanes):
+    """``V = 1/2 S^T M^ S`` and the reaching rates ``eta`` of the switching gains ``k``
+    (after :func:`mass_matrix`)."""
+    n, M = m[1], m[8]
     lyapunov(m, V_out, lanes)
     u = 1.0 * accel_units
     for i in range(n):
         for l in lanes:
             ki = k[i, l]
             eta_out[i, l] = u * ki + (1.0 - u) * (ki / M[i, i, l])
+
+
+@overload(sliding_tail, jit_options=JIT, strict=False)
+def _sliding_tail_compiled(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes,
+                           diagnose):
+    return buffer.split_sliding_tail if _is_split(m) else sliding_tail
 
 
 # ------------------------------------------------------------------ named rows

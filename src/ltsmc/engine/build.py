@@ -59,14 +59,19 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
     """The model-ops unit (:mod:`ltsmc.controllers.buffer`) of a nominal model of ``kind`` (an arm's DH
     convention or ``EXPLICIT``), ``n`` joints and ``n_ph`` parameters, with its friction
     (``fric`` 0.0: none, left out) on blocks of ``width`` lanes: a cfunc ``(region, op,
-    accel_units)`` computing :func:`~ltsmc.controllers.interface.torque_of` or
-    :func:`~ltsmc.controllers.interface.mass_matrix` on the rows of its region."""
+    accel_units)`` computing :func:`~ltsmc.controllers.interface.torque_of`,
+    :func:`~ltsmc.controllers.interface.mass_matrix` or the sliding laws' tail
+    (:func:`~ltsmc.controllers.interface.sliding_tail`: the torque, then with its
+    diagnostics the mass matrix, ``V`` and ``eta``) on the rows of its region.  The tail
+    was compiled into every sliding law's unit (2 of a law unit's 6 s on the 2-core
+    first-generation EPYC)."""
     from ..arms import _rbd as R
     key = ("ops", int(kind), int(n), int(n_ph), float(fric), int(width))
     if key in _units:
         return _units[key]
     folder = _unit_folder("ops", key)
-    o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, rows = buffer.ops_rows(n, n_ph)
+    (o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, o_kx, o_vx, o_ex,
+     rows) = buffer.ops_rows(n, n_ph)
     kind_c, n_c, fric_c, LW = int(kind), int(n), float(fric), int(width)
     # one provider per unit (a branch on the model's kind would type and lower the other
     # provider too: the explicit PUMA's unit compiled RNEA and CRBA)
@@ -80,11 +85,15 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
                      W[o_w:o_w + NW * n_c].reshape((NW, n_c, LW)), W[o_a:o_a + n_c],
                      W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c],
                      W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c)
-        if op == buffer.OP_TORQUE:
-            torque(m, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
-                   accel_units, range(LW))
-        else:
+        if op == buffer.OP_MASS:
             mass(m.params, n_c, m.M, m.W, range(LW))
+            return
+        torque(m, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
+               accel_units, range(LW))
+        if op == buffer.OP_SLIDING_DIAG:         # the sliding tail's diagnostics
+            mass(m.params, n_c, m.M, m.W, range(LW))
+            li.sliding_diagnostics(m, W[o_kx:o_kx + n_c], accel_units, W[o_vx:o_vx + 1],
+                                   W[o_ex:o_ex + n_c], range(LW))
 
     ops_fn.__qualname__ = ops_fn.__name__ = "ops_" + folder[4:]
     unit = _build_cfunc(ops_fn, buffer.OPS_SIG, folder,
@@ -156,7 +165,7 @@ def _law_body(jit_law, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, 
     :class:`~ltsmc.controllers.interface.Model` (the fused kernel).  A law of the older
     per-lane form (15 positional arguments) runs lane by lane."""
     lay = buffer.core_layout(n, n_pa, n_ph)
-    o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, _ = [
+    o_p, o_w, o_a, o_rb, o_s, o_t, o_m, o_qx, o_qdx, o_tx, o_kx, o_vx, o_ex, _ = [
         lay.o_mo + x for x in buffer.ops_rows(n, n_ph)]
     ns, nd = max(int(n_st), 1), max(int(n_dg), 1)
     o_g = lay.rows
@@ -173,7 +182,8 @@ def _law_body(jit_law, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, 
                 kind_c, n_c, W[o_p:o_p + n_ph], W[o_w:o_w + NW * n_c].reshape((NW, n_c, LW)),
                 W[o_a:o_a + n_c], W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c],
                 W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c, ops, ws + region_off,
-                W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c])
+                W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
+                W[o_kx:o_kx + n_c], W[o_vx:o_vx + 1], W[o_ex:o_ex + n_c])
     else:
         def model(W, ws, ops):
             return li.Model(
