@@ -18,6 +18,7 @@ from . import blocks
 from . import metrics_loop as ML
 from ..util.kernelcache import (LLVM_OPTIONS_LOCK, cache_base, compile_lock, kernel_cache,
                            source_digest)
+from ..util.lazylink import lazy_callees
 
 __all__ = ["COMPILED"]
 
@@ -108,6 +109,8 @@ def _compile(kernel, folder, sig, options: tuple = _LLVM_OPTIONS, what: str = ""
 
 
 def _compile_locked(kernel, folder, sig, options: tuple, what: str) -> None:
+    import contextlib
+
     import llvmlite.binding as llvm
     if folder is not None and tuple(sig) in kernel.overloads:
         return
@@ -118,10 +121,14 @@ def _compile_locked(kernel, folder, sig, options: tuple, what: str) -> None:
     try:
         t0 = time.perf_counter()
         hits = sum(kernel._cache_hits.values())
+        # a core with its helpers optimised once (util.lazylink: 31 % less compile, the
+        # same speed; the other units' lane loops were slower so)
+        lazy = lazy_callees() if folder is not None and folder.startswith("core-") \
+            else contextlib.nullcontext()
         if folder is None:
             kernel.compile(sig)
         else:
-            with kernel_cache(folder), compile_lock(folder):
+            with kernel_cache(folder), compile_lock(folder), lazy:
                 kernel.compile(sig)
         if sum(kernel._cache_hits.values()) == hits:
             COMPILED.append((what or kernel.__name__, folder or "", time.perf_counter() - t0))

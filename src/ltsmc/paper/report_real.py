@@ -23,6 +23,7 @@ import numpy as np
 from ..records.metrics import StepMetrics
 from ..tuning.scoring import PENALTY
 from ..util.document import Document, fmt
+from .runs import LANES
 from ..scenarios.scenario import load_scenario
 from .side_by_side import side_by_side
 
@@ -101,7 +102,7 @@ def run_real(quick: bool, duration: float = 3.0) -> RealRuns | None:
         key, sc = job
         if key[0] == "disguise":
             return disguise_of(sc, runs)
-        return sc.run_metrics(runs=runs, raise_on_failure=False)
+        return sc.run_metrics(runs=runs, raise_on_failure=False, lanes=LANES)
 
     for (key, _), got in zip(jobs, side_by_side(one, jobs)):
         if key[0] == "metrics":

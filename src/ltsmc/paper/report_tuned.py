@@ -17,6 +17,7 @@ import numpy as np
 from ..plant.actuators import PUMA560_PEAK_TORQUE, PUMA560_TORQUE_SOURCE
 from ..records.metrics import StepMetrics
 from ..util.document import Document, fmt, fmt_joints as _j
+from .runs import LANES
 from ..scenarios.scenario import load_scenario, shipped_scenario_path
 
 __all__ = ["TUNED_LAWS", "TUNED_SEEDS", "TunedRuns", "run_tuned", "tuned_section"]
@@ -70,13 +71,13 @@ def run_tuned(quick: bool, duration: float = 3.0) -> TunedRuns:
         if law != "ltsmc":
             sc = load_scenario(shipped_scenario_path(f"paper-fair-{law}")).replace(
                 {"simulation.record": "metrics", **short})
-            out[law] = sc.run_metrics(runs=runs, raise_on_failure=False)
+            out[law] = sc.run_metrics(runs=runs, raise_on_failure=False, lanes=LANES)
     lt = load_scenario(shipped_scenario_path("paper-fair-ltsmc")).replace(
         {"simulation.record": "full", **short})
     hi = float(lt.controller.alpha_bounds[1])
     at_max, count, pre, n_pre, parts = np.zeros(3), 0, np.zeros(3), 0, []
     for i in range(0, n, CHUNK):
-        tr = lt.run(runs=runs[i:i + CHUNK])
+        tr = lt.run(runs=runs[i:i + CHUNK], lanes=LANES)
         after = tr.t >= lt.reference.time
         a = tr.diagnostics["alpha"]
         at_max += (a[:, after] == hi).sum(axis=(0, 1))
@@ -90,7 +91,8 @@ def run_tuned(quick: bool, duration: float = 3.0) -> TunedRuns:
         {"controller.lam": c["lam"], "controller.K": c["K"], "simulation.record": "metrics",
          **short})
     return TunedRuns({law: out[law] for law in TUNED_LAWS}, at_max / count, count,
-                     pre / max(n_pre, 1), sign.run_metrics(runs=runs, raise_on_failure=False),
+                     pre / max(n_pre, 1),
+                     sign.run_metrics(runs=runs, raise_on_failure=False, lanes=LANES),
                      float(c["K_alpha"]))
 
 

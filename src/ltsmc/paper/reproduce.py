@@ -13,7 +13,7 @@ from ..records.metrics import METRIC_UNITS, StepMetrics, compute_metrics
 from ..records.trajectory import Trajectory, atomic_write_text
 from .claims import evaluate_claims
 from ..scenarios.outputs import csv_text, dumps_json
-from .runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LONG_DURATION, LONG_RUN,
+from .runs import (CONTINUOUS_MAX_EVALS, CONTINUOUS_RUNS, LANES, LONG_DURATION, LONG_RUN,
                          QUICK_DURATION, ROBUST_CONDITIONS, ROBUST_SEEDS, RUNS, Run)
 from .report import build_report
 from .report_drives import DRIVES_RUNS, run_drives
@@ -82,8 +82,8 @@ def run_robustness(quick: bool) -> dict[tuple[str, str], StepMetrics]:
                 {**changes, "simulation.batch": 8 if quick else ROBUST_SEEDS,
                  "simulation.record": "metrics",
                  **({"simulation.duration": QUICK_DURATION} if quick else {})})
-    return dict(zip(cells, side_by_side(lambda sc: sc.run_metrics(raise_on_failure=False),
-                                        cells.values())))
+    return dict(zip(cells, side_by_side(
+        lambda sc: sc.run_metrics(raise_on_failure=False, lanes=LANES), cells.values())))
 
 
 def run_continuous(quick: bool) -> dict[str, dict]:

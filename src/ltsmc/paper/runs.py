@@ -6,8 +6,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..engine.blocks import NARROW
+
 __all__ = ["Run", "RUNS", "QUICK_DURATION", "ROBUST_SEEDS", "ROBUST_CONDITIONS",
-           "CONTINUOUS_RUNS", "CONTINUOUS_MAX_EVALS", "LONG_RUN", "LONG_DURATION"]
+           "CONTINUOUS_RUNS", "CONTINUOUS_MAX_EVALS", "LONG_RUN", "LONG_DURATION", "LANES"]
 
 
 @dataclass(frozen=True)
@@ -70,3 +72,11 @@ CONTINUOUS_MAX_EVALS = 2000
 
 LONG_RUN = "paper-smc-long"     # the paper's SMC run long enough to see joint 2 reach
 LONG_DURATION = 30.0
+
+#: the block width of every compiled run of ``ltsmc reproduce`` (its single runs, and its
+#: batches of 50 seeds, 4 blocks of 16): one core, plant, model and law unit per law,
+#: where the width each batch would pick (16 for one run, 64 for 50) compiled the paper's
+#: units twice (on an empty cache 13 s more, and a second core aside, on the 2-core
+#: first-generation EPYC; the 50-seed batches run 1-2 s longer at 16).  Results do not
+#: depend on the width.
+LANES = NARROW
