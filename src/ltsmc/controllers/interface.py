@@ -42,7 +42,6 @@ from collections import namedtuple
 from typing import NamedTuple
 
 import numpy as np
-from numba import types
 from numba.extending import overload, register_jitable
 
 from ..util import libm
@@ -218,23 +217,6 @@ def mass_matrix(m, lanes):
         R.crba(ph, n, M, W, lanes)
 
 
-def _is_split(m) -> bool:
-    """Whether a compiled law's model is the split engine's (:class:`ltsmc.controllers.buffer.
-    SplitModel`): its model calls then call the ops unit (decided by type, at compile
-    time)."""
-    return isinstance(m, types.BaseNamedTuple) and m.instance_class is buffer.SplitModel
-
-
-@overload(torque_of, jit_options=JIT, strict=False)
-def _torque_of_compiled(m, q, qd, tau, accel_units, lanes):
-    return buffer.split_torque_of if _is_split(m) else torque_of
-
-
-@overload(mass_matrix, jit_options=JIT, strict=False)
-def _mass_matrix_compiled(m, lanes):
-    return buffer.split_mass_matrix if _is_split(m) else mass_matrix
-
-
 @register_jitable(**JIT)
 def lyapunov(m, out, lanes):
     """``out[0, l] = 1/2 S^T M^ S`` (needs :func:`mass_matrix` first)."""
@@ -294,12 +276,6 @@ def sliding_diagnostics(m, k, accel_units, V_out, eta_out, lanes):
         for l in lanes:
             ki = k[i, l]
             eta_out[i, l] = u * ki + (1.0 - u) * (ki / M[i, i, l])
-
-
-@overload(sliding_tail, jit_options=JIT, strict=False)
-def _sliding_tail_compiled(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes,
-                           diagnose):
-    return buffer.split_sliding_tail if _is_split(m) else sliding_tail
 
 
 # ------------------------------------------------------------------ named rows
@@ -411,3 +387,7 @@ def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> Model:
                     np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
                     np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)),
                     friction_flag(mdh, ph, n))
+
+
+# the split engine's implementations of the model calls (registered on import)
+from . import _split_calls  # noqa: E402,F401
