@@ -150,6 +150,33 @@ def make_figures(trajs: dict[str, Trajectory], fig_dir: Path,
     return {k: plotting.save_figure(f, fig_dir / f"{k}.png") for k, f in figs.items()}
 
 
+def _drives_aside():
+    """:func:`run_drives` submitted to a child process (spawned: a fresh interpreter, its
+    compiles on the other core); ``(pool, future)``, or ``(None, None)`` on one core."""
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+    if (os.cpu_count() or 1) < 2:
+        return None, None
+    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"))
+    return pool, pool.submit(run_drives)
+
+
+def _drives_joined(pool, job, progress: bool):
+    """The child's :func:`run_drives` (run here if there is no child or it failed: the
+    same runs, so the same numbers)."""
+    if job is None:
+        return run_drives()
+    try:
+        return job.result()
+    except Exception as err:              # a child that died, or results that failed to
+        _say(progress, f"the drives section's child process failed ({type(err).__name__}: "
+                       f"{err}); running it here")       # cross the process boundary
+        return run_drives()
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
 def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     """Run everything and write the outputs under ``out``; return the report path."""
     import threading
@@ -170,6 +197,9 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     # daemon thread, so that Ctrl-C ends the command at once instead of after them
     beside = threading.Thread(target=continuous_beside, name="ltsmc-continuous", daemon=True)
     beside.start()
+    # the drives section (the six-joint PUMA: its own core, plants, model and laws, most
+    # of an empty cache's wait) in a child process from the start, beside the paper's
+    drives_pool, drives_job = _drives_aside()
     scenarios, trajs, metrics = run_all(quick, progress, out)
     sc_long, tr_long = run_long(quick)
     t_rob = time.perf_counter()
@@ -184,11 +214,11 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
                        f"evaluated in {time.perf_counter() - t_r:.1f} s")
     t_d = time.perf_counter()
     _say(progress, f"the arm with its drives (puma560-drives) and the chattering study: "
-                   f"{DRIVES_RUNS} runs on the six-joint PUMA (the first compiles its plants "
-                   "and laws, minutes) ...")
-    drives = run_drives()
-    _say(progress, f"the arm with its drives and the chattering study: {DRIVES_RUNS} runs in "
-                   f"{time.perf_counter() - t_d:.1f} s")
+                   f"{DRIVES_RUNS} runs on the six-joint PUMA, in a child process since the "
+                   "start (the first compiles its plants and laws, minutes) ...")
+    drives = _drives_joined(drives_pool, drives_job, progress)
+    _say(progress, f"the arm with its drives and the chattering study: {DRIVES_RUNS} runs, "
+                   f"waited {time.perf_counter() - t_d:.1f} s for them")
     beside.join()
     if "error" in got:
         raise got["error"]
