@@ -176,38 +176,17 @@ def _law_body(jit_law, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, 
     n_c, kind_c, fric_c, tanh_c, LW = int(n), int(kind), float(fric), bool(tanh), int(width)
     region_off = 8 * LW * lay.o_mo
 
-    if split:
-        def model(W, ws, ops):
-            return buffer.SplitModel(
-                kind_c, n_c, W[o_p:o_p + n_ph], W[o_w:o_w + NW * n_c].reshape((NW, n_c, LW)),
-                W[o_a:o_a + n_c], W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c],
-                W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c, ops, ws + region_off,
-                W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
-                W[o_kx:o_kx + n_c], W[o_vx:o_vx + 1], W[o_ex:o_ex + n_c])
-    else:
-        def model(W, ws, ops):
-            return li.Model(
-                kind_c, n_c, W[o_p:o_p + n_ph], W[o_w:o_w + NW * n_c].reshape((NW, n_c, LW)),
-                W[o_a:o_a + n_c], W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c],
-                W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c)
-
-    if li.is_lanes_law(jit_law):
+    split_c, lanes_c = bool(split), li.is_lanes_law(jit_law)
+    make_g = make_d = None                  # the older per-lane form reads flat rows
+    if lanes_c:
         make_g = li.named_rows("Gains", layouts[0])[1]
         make_d = li.named_rows("Diagnostics", layouts[1])[1]
 
-        def run_law(c, W, m):
-            jit_law(c, make_g(W[o_g:o_g + n_g]), m, make_d(W[o_dg:o_dg + nd]), range(LW))
-    else:                                   # the older per-lane form
-        def run_law(c, W, m):
-            for l in range(LW):
-                jit_law(c.o, W[o_g:o_g + n_g], m, c.dt, c.q, c.qd, c.r, c.rd, c.rdd, c.st,
-                        c.sn, c.tau, W[o_dg:o_dg + nd], l, tanh_c)
-
-    model.__qualname__ = model.__name__ = f"model_{name}"
-    run_law.__qualname__ = run_law.__name__ = f"run_law_{name}"
-    model = register_jitable(error_model="numpy")(model)
-    run_law = register_jitable(error_model="numpy")(run_law)
-
+    # One function, its model and the law's call written out in it (``split_c`` and
+    # ``lanes_c`` are constants: numba prunes the branches not taken before typing).  As
+    # functions of their own, the model's and the call's were each compiled and optimised
+    # alone first: a law unit took 4.8 s against 3.5 s so (the 2-core first-generation
+    # EPYC).
     def law_fn(ws, pr, prd, prdd, dt, o0, o1, o2, o3, o4, diag, ops):
         W = numba.carray(buffer.as_ptr(ws), (rows, LW))
         c = li.Context(n_c, dt, (o0, o1, o2, o3, o4), W[2 * n_c:3 * n_c],
@@ -217,7 +196,23 @@ def _law_body(jit_law, n: int, kind: int, n_pa: int, n_ph: int, layouts: tuple, 
                        W[o_sn:o_sn + ns], W[4 * n_c:5 * n_c], tanh_c, diag != 0,
                        W[11 * n_c:12 * n_c], W[8 * n_c:9 * n_c], W[9 * n_c:10 * n_c],
                        W[10 * n_c:11 * n_c])
-        run_law(c, W, model(W, ws, ops))
+        P, A = W[o_p:o_p + n_ph], W[o_a:o_a + n_c]
+        Wr = W[o_w:o_w + NW * n_c].reshape((NW, n_c, LW))
+        RB, S, T = W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c]
+        M = W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW))
+        if split_c:       # the model's calls go to the ops unit at ``ops``
+            m = buffer.SplitModel(kind_c, n_c, P, Wr, A, RB, S, T, M, fric_c, ops,
+                                  ws + region_off, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c],
+                                  W[o_tx:o_tx + n_c], W[o_kx:o_kx + n_c], W[o_vx:o_vx + 1],
+                                  W[o_ex:o_ex + n_c])
+        else:             # the fused kernel: the model's formulas inline
+            m = li.Model(kind_c, n_c, P, Wr, A, RB, S, T, M, fric_c)
+        if lanes_c:
+            jit_law(c, make_g(W[o_g:o_g + n_g]), m, make_d(W[o_dg:o_dg + nd]), range(LW))
+        else:             # the older per-lane form, lane by lane
+            for l in range(LW):
+                jit_law(c.o, W[o_g:o_g + n_g], m, c.dt, c.q, c.qd, c.r, c.rd, c.rdd, c.st,
+                        c.sn, c.tau, W[o_dg:o_dg + nd], l, tanh_c)
 
     law_fn.__qualname__ = law_fn.__name__ = f"law_{name}"
     return law_fn
