@@ -11,7 +11,7 @@ from numba import types
 from numba.extending import overload
 
 from . import buffer
-from .interface import JIT, mass_matrix, sliding_tail, torque_of
+from .interface import JIT, lyapunov_output, mass_matrix, sliding_tail, torque_of
 
 
 def _is_split(m) -> bool:
@@ -34,3 +34,8 @@ def _mass_matrix_compiled(m, lanes):
 def _sliding_tail_compiled(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes,
                            diagnose):
     return buffer.split_sliding_tail if _is_split(m) else sliding_tail
+
+
+@overload(lyapunov_output, jit_options=JIT, strict=False)
+def _lyapunov_output_compiled(m, c, V_out, lanes):
+    return buffer.split_lyapunov_output if _is_split(m) else lyapunov_output

@@ -53,8 +53,9 @@ JIT = dict(error_model="numpy")
 # register_jitable, so the kernels' cache key covers it).
 
 #: the model ops (the ``op`` argument of the ops unit): the torque, the mass matrix, the
-#: sliding laws' tail (the torque and ``S``; with ``_DIAG`` ``V`` and ``eta`` as well)
-OP_TORQUE, OP_MASS, OP_SLIDING, OP_SLIDING_DIAG = 0, 1, 2, 3
+#: sliding laws' tail (the torque and ``S``; with ``_DIAG`` ``V`` and ``eta`` as well),
+#: the mass matrix and ``V`` (``interface.lyapunov_output``)
+OP_TORQUE, OP_MASS, OP_SLIDING, OP_SLIDING_DIAG, OP_LYAPUNOV = 0, 1, 2, 3, 4
 
 #: the C signatures: a law ``(ws, r, rd, rdd, dt, o0..o4, diagnose, ops)``, the ops
 #: unit ``(region, op, accel_units)`` and the plant unit ``(ws, friction, motors, h,
@@ -211,6 +212,14 @@ def split_sliding_tail(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lan
     if diagnose:
         copy_rows(m.VX, V_out, 1, lanes)
         copy_rows(m.EX, eta_out, m.n, lanes)
+
+
+@register_jitable(**JIT)
+def split_lyapunov_output(m, c, V_out, lanes):
+    """``interface.lyapunov_output`` through the ops unit (``S`` is in its rows)."""
+    if c.diagnose:
+        call_void(m.ops, (m.region, OP_LYAPUNOV, np.int64(0)))
+        copy_rows(m.VX, V_out, 1, lanes)
 
 
 @register_jitable(**JIT)

@@ -231,11 +231,11 @@ def lyapunov(m, out, lanes):
         out[0, l] = 0.5 * out[0, l]
 
 
-@register_jitable(**JIT)
 def lyapunov_output(m, c, V_out, lanes):
     """The diagnostic ``V_out[0, l] = 1/2 S^T M^ S`` (:func:`mass_matrix`, then
     :func:`lyapunov`) on the samples whose diagnostics are read (``c.diagnose``);
-    elsewhere nothing is computed and ``V_out`` keeps its last values."""
+    elsewhere nothing is computed and ``V_out`` keeps its last values (in a split-engine
+    law, one call of the ops unit)."""
     if c.diagnose:
         mass_matrix(m, lanes)
         lyapunov(m, V_out, lanes)

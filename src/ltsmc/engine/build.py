@@ -60,7 +60,8 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
     convention or ``EXPLICIT``), ``n`` joints and ``n_ph`` parameters, with its friction
     (``fric`` 0.0: none, left out) on blocks of ``width`` lanes: a cfunc ``(region, op,
     accel_units)`` computing :func:`~ltsmc.controllers.interface.torque_of`,
-    :func:`~ltsmc.controllers.interface.mass_matrix` or the sliding laws' tail
+    :func:`~ltsmc.controllers.interface.mass_matrix`, ``lyapunov_output`` or the sliding
+    laws' tail
     (:func:`~ltsmc.controllers.interface.sliding_tail`: the torque, then with its
     diagnostics the mass matrix, ``V`` and ``eta``) on the rows of its region.  The tail
     was compiled into every sliding law's unit (2 of a law unit's 6 s on the 2-core
@@ -87,6 +88,10 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
                      W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c)
         if op == buffer.OP_MASS:
             mass(m.params, n_c, m.M, m.W, range(LW))
+            return
+        if op == buffer.OP_LYAPUNOV:
+            mass(m.params, n_c, m.M, m.W, range(LW))
+            li.lyapunov(m, W[o_vx:o_vx + 1], range(LW))
             return
         torque(m, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
                accel_units, range(LW))
