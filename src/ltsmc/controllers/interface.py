@@ -262,15 +262,15 @@ def sliding_tail(m, q, qd, tau, k, accel_units, S_out, V_out, eta_out, lanes, di
     if not diagnose:            # V and eta read by nobody at this sample: no CRBA for them
         return
     mass_matrix(m, lanes)
-    sliding_diagnostics(m, k, accel_units, V_out, eta_out, lanes)
+    lyapunov(m, V_out, lanes)
+    reaching_rates(m, k, accel_units, eta_out, lanes)
 
 
 @register_jitable(**JIT)
-def sliding_diagnostics(m, k, accel_units, V_out, eta_out, lanes):
-    """``V = 1/2 S^T M^ S`` and the reaching rates ``eta`` of the switching gains ``k``
-    (after :func:`mass_matrix`)."""
+def reaching_rates(m, k, accel_units, eta_out, lanes):
+    """The reaching rates ``eta`` of the switching gains ``k``: ``K_i / M^_ii`` (torque
+    units) or ``K_i`` (acceleration units), after :func:`mass_matrix`."""
     n, M = m[1], m[8]
-    lyapunov(m, V_out, lanes)
     u = 1.0 * accel_units
     for i in range(n):
         for l in lanes:

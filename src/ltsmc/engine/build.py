@@ -86,19 +86,18 @@ def ops_unit(kind: int, n: int, n_ph: int, fric: float, width: int):
                      W[o_w:o_w + NW * n_c].reshape((NW, n_c, LW)), W[o_a:o_a + n_c],
                      W[o_rb:o_rb + n_c], W[o_s:o_s + n_c], W[o_t:o_t + n_c],
                      W[o_m:o_m + n_c * n_c].reshape((n_c, n_c, LW)), fric_c)
-        if op == buffer.OP_MASS:
+        # each provider's formulas written once (three calls of the CRBA, one per op that
+        # needs it, made the seven-joint unit compile 43 s instead of 14 s)
+        if op != buffer.OP_MASS and op != buffer.OP_LYAPUNOV:
+            torque(m, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
+                   accel_units, range(LW))
+        if op != buffer.OP_TORQUE and op != buffer.OP_SLIDING:
             mass(m.params, n_c, m.M, m.W, range(LW))
-            return
-        if op == buffer.OP_LYAPUNOV:
-            mass(m.params, n_c, m.M, m.W, range(LW))
+        if op == buffer.OP_SLIDING_DIAG or op == buffer.OP_LYAPUNOV:
             li.lyapunov(m, W[o_vx:o_vx + 1], range(LW))
-            return
-        torque(m, W[o_qx:o_qx + n_c], W[o_qdx:o_qdx + n_c], W[o_tx:o_tx + n_c],
-               accel_units, range(LW))
-        if op == buffer.OP_SLIDING_DIAG:         # the sliding tail's diagnostics
-            mass(m.params, n_c, m.M, m.W, range(LW))
-            li.sliding_diagnostics(m, W[o_kx:o_kx + n_c], accel_units, W[o_vx:o_vx + 1],
-                                   W[o_ex:o_ex + n_c], range(LW))
+        if op == buffer.OP_SLIDING_DIAG:         # the sliding tail's reaching rates
+            li.reaching_rates(m, W[o_kx:o_kx + n_c], accel_units, W[o_ex:o_ex + n_c],
+                              range(LW))
 
     ops_fn.__qualname__ = ops_fn.__name__ = "ops_" + folder[4:]
     unit = _build_cfunc(ops_fn, buffer.OPS_SIG, folder,
