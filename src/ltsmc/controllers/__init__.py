@@ -11,6 +11,9 @@ the tails through the nominal model; see ``docs/controllers.md`` and ``examples/
 
 from . import _sliding as sliding
 from . import interface, registry
+# the split engine's implementations of the interface's model calls (numba overloads,
+# registered on import; every import of ltsmc.controllers.interface runs this file first)
+from . import _split_calls  # noqa: F401
 from .adaptive_smc import AdaptiveSMC
 from .base import Controller, ControlOutput
 from .computed_torque import ComputedTorque

@@ -2,8 +2,8 @@
 (:mod:`ltsmc.controllers.interface`, the fused kernel and numpy) or, when the law's model is
 the split engine's :class:`~ltsmc.controllers.buffer.SplitModel`, a call of the model-ops
 unit (:mod:`ltsmc.controllers.buffer`).  Decided by the model's type, at compile time;
-these ``overload`` registrations are made when :mod:`~ltsmc.controllers.interface` is
-imported."""
+these ``overload`` registrations are made when the package :mod:`ltsmc.controllers` is
+imported (which every import of its ``interface`` runs first)."""
 
 from __future__ import annotations
 

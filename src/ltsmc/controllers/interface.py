@@ -387,7 +387,3 @@ def nominal(mdh: int, n: int, ph: np.ndarray, lanes: int) -> Model:
                     np.zeros((R.NW, n, lanes)), np.zeros((n, lanes)), np.zeros((n, lanes)),
                     np.zeros((n, lanes)), np.zeros((n, lanes)), np.zeros((n, n, lanes)),
                     friction_flag(mdh, ph, n))
-
-
-# the split engine's implementations of the model calls (registered on import)
-from . import _split_calls  # noqa: E402,F401

@@ -7,6 +7,7 @@ them); this module holds no compiled code.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import itertools
@@ -109,8 +110,6 @@ def _compile(kernel, folder, sig, options: tuple = _LLVM_OPTIONS, what: str = ""
 
 
 def _compile_locked(kernel, folder, sig, options: tuple, what: str) -> None:
-    import contextlib
-
     import llvmlite.binding as llvm
     if folder is not None and tuple(sig) in kernel.overloads:
         return
@@ -121,13 +120,12 @@ def _compile_locked(kernel, folder, sig, options: tuple, what: str) -> None:
     try:
         t0 = time.perf_counter()
         hits = sum(kernel._cache_hits.values())
-        # a core with its helpers optimised once (util.lazylink: 31 % less compile, the
-        # same speed; the other units' lane loops were slower so)
-        lazy = lazy_callees() if folder is not None and folder.startswith("core-") \
-            else contextlib.nullcontext()
         if folder is None:
             kernel.compile(sig)
         else:
+            # a core with its helpers optimised once (util.lazylink: 31 % less compile,
+            # the same speed; the other units' lane loops were slower so)
+            lazy = lazy_callees() if folder.startswith("core-") else contextlib.nullcontext()
             with kernel_cache(folder), compile_lock(folder), lazy:
                 kernel.compile(sig)
         if sum(kernel._cache_hits.values()) == hits:

@@ -101,7 +101,7 @@ def run_real(quick: bool, duration: float = 3.0) -> RealRuns | None:
     def one(job):
         key, sc = job
         if key[0] == "disguise":
-            return disguise_of(sc, runs)
+            return disguise_of(sc, runs, lanes=LANES)
         return sc.run_metrics(runs=runs, raise_on_failure=False, lanes=LANES)
 
     for (key, _), got in zip(jobs, side_by_side(one, jobs)):

@@ -156,10 +156,12 @@ def _disguise(tu: Tuning, law: str, best: dict, eval_runs: list[int],
             "paired": p}
 
 
-def disguise_of(sc, runs: list[int], chunk: int = 16) -> dict | None:
+def disguise_of(sc, runs: list[int], chunk: int = 16, lanes: int | None = None
+                ) -> dict | None:
     """The scenario's law's ``Controller.disguised_as`` verdict on ``runs`` (recorded in
     full, ``chunk`` runs at a time, the post-step samples of the diagnostics it names);
-    None when the law names none, finds none, or a run diverges (no verdict)."""
+    None when the law names none, finds none, or a run diverges (no verdict).  ``lanes``:
+    the block width (default a tuning's, :func:`~ltsmc.tuning.scoring.tuning_lanes`)."""
     keys = type(sc.controller).disguise_diagnostics
     if not keys:
         return None
@@ -167,7 +169,7 @@ def disguise_of(sc, runs: list[int], chunk: int = 16) -> dict | None:
     parts: dict[str, list] = {k: [] for k in keys}
     try:
         for i in range(0, len(runs), chunk):
-            tr = full.run(runs=runs[i:i + chunk], lanes=S.tuning_lanes())
+            tr = full.run(runs=runs[i:i + chunk], lanes=lanes or S.tuning_lanes())
             after = tr.t >= float(getattr(sc.reference, "time", tr.t[0]))
             for k in keys:
                 parts[k].append(tr.diagnostics[k][:, after])
