@@ -213,9 +213,10 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
         _say(progress, "tuned laws under drive limits and quantised, delayed sensing: "
                        f"evaluated in {time.perf_counter() - t_r:.1f} s")
     t_d = time.perf_counter()
+    where = ", in a child process since the start" if drives_job is not None else ""
     _say(progress, f"the arm with its drives (puma560-drives) and the chattering study: "
-                   f"{DRIVES_RUNS} runs on the six-joint PUMA, in a child process since the "
-                   "start (the first compiles its plants and laws, minutes) ...")
+                   f"{DRIVES_RUNS} runs on the six-joint PUMA{where} (the first compiles its "
+                   "plants and laws, minutes) ...")
     drives = _drives_joined(drives_pool, drives_job, progress)
     _say(progress, f"the arm with its drives and the chattering study: {DRIVES_RUNS} runs, "
                    f"waited {time.perf_counter() - t_d:.1f} s for them")
