@@ -187,7 +187,7 @@ def test_a_study_runs_on_a_generic_arm(tmp_path):
                  '[set]\n"simulation.duration" = 1.5\n'
                  '[grid]\n"controller.type" = ["smc", "super-twisting"]\n')
     from ltsmc.studies.run import run_study
-    rep = run_study(str(p), tmp_path / "out", quiet=True)
+    rep = run_study(str(p), tmp_path / "out", quiet=True, figures=False)
     assert rep["runs_stored"] == 6 and not rep["failed_runs"]
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "| cell | joint 1 | joint 2 |" in summary and "joint 3" not in summary

@@ -49,15 +49,20 @@ def _results(out: Path) -> list[tuple]:
 
 def test_one_and_two_workers_and_dask_give_identical_results(tmp_path):
     study = _write(tmp_path)
-    r1 = run_study(str(study), tmp_path / "w1", workers=1, quiet=True)
-    r2 = run_study(str(study), tmp_path / "w2", workers=2, quiet=True)
+    r1 = run_study(str(study), tmp_path / "w1", workers=1, quiet=True, figures=False)
+    r2 = run_study(str(study), tmp_path / "w2", workers=2, quiet=True, figures=False)
     assert r1["runs_stored"] == r2["runs_stored"] == 24
     a, b = _results(tmp_path / "w1"), _results(tmp_path / "w2")
     assert a == b and len(a) == 24
+    # figures=False: the summary's tables without its figures (test_summary_and_exports
+    # draws them)
+    assert not (tmp_path / "w1" / "figures").exists()
+    assert "## Figures" not in (tmp_path / "w1" / "summary.md").read_text()
     from dask.distributed import LocalCluster
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                       dashboard_address=None) as cluster:
-        run_study(str(study), tmp_path / "dask", scheduler=cluster.scheduler_address, quiet=True)
+        run_study(str(study), tmp_path / "dask", scheduler=cluster.scheduler_address,
+                  quiet=True, figures=False)
     assert _results(tmp_path / "dask") == a
     # the uncertain cells really use other plants, and pairs share the same noise
     assert {r[4] for r in a} == {"ok"}
@@ -78,11 +83,12 @@ def test_the_default_chunk_is_the_engines_block():
 
 
 def test_killed_study_resumes_without_losing_or_duplicating_runs(tmp_path):
-    study = _write(tmp_path, seeds=120, chunk=2, duration=0.4)   # ends before the step at 1 s
+    # 4 cells x 40 seeds in tasks of 2 runs: killed after 20 runs, 70 tasks are left
+    study = _write(tmp_path, seeds=40, chunk=2, duration=0.4)   # ends before the step at 1 s
     killed = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "ltsmc.cli", "study", str(study), "--out",
-                             str(killed), "--quiet"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+                             str(killed), "--quiet", "--no-figures"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     db = killed / "study.sqlite"
     deadline = time.time() + 120
     n = 0
@@ -101,16 +107,16 @@ def test_killed_study_resumes_without_losing_or_duplicating_runs(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     partial = _results(killed)
-    assert 20 <= len(partial) < 480
+    assert 20 <= len(partial) < 160
     assert len(partial) % 2 == 0  # whole chunks only: a chunk is one transaction
     # without --resume the store refuses to mix; with it, the study completes
     assert main(["study", str(study), "--out", str(killed), "--quiet"]) == 2
-    rep = run_study(str(study), killed, resume=True, quiet=True)
+    rep = run_study(str(study), killed, resume=True, quiet=True, figures=False)
     assert rep["skipped_runs"] == len(partial)
     full = tmp_path / "full"
-    run_study(str(study), full, quiet=True)
+    run_study(str(study), full, quiet=True, figures=False)
     resumed, reference = _results(killed), _results(full)
-    assert len(resumed) == 480 and len({(r[0], r[1]) for r in resumed}) == 480
+    assert len(resumed) == 160 and len({(r[0], r[1]) for r in resumed}) == 160
     assert resumed == reference  # bit-identical metrics
 
 
@@ -126,7 +132,7 @@ def test_a_failing_task_is_retried_and_a_persistent_failure_is_reported(tmp_path
         return real(table, cell, runs, threads)
 
     monkeypatch.setattr(ex, "run_task", flaky)
-    rep = run_study(str(study), tmp_path / "flaky", quiet=True)
+    rep = run_study(str(study), tmp_path / "flaky", quiet=True, figures=False)
     assert rep["retried"] == 1 and rep["failed_runs"] == 0 and rep["runs_stored"] == 16
 
     def broken(table, cell, runs, threads=1):
@@ -135,7 +141,7 @@ def test_a_failing_task_is_retried_and_a_persistent_failure_is_reported(tmp_path
         return real(table, cell, runs, threads)
 
     monkeypatch.setattr(ex, "run_task", broken)
-    rep = run_study(str(study), tmp_path / "broken", quiet=True)
+    rep = run_study(str(study), tmp_path / "broken", quiet=True, figures=False)
     assert rep["failed_runs"] == 4
     store = Store(tmp_path / "broken" / "study.sqlite")
     failed = [r for r in store.rows() if r["status"] == "failed"]
@@ -184,11 +190,11 @@ def test_bad_study_files_exit_2_naming_the_key(tmp_path, capsys, text, expected)
 
 def test_changed_study_definition_is_refused_on_resume(tmp_path):
     a = _write(tmp_path, seeds=2, chunk=2, duration=1.0, name="a.toml")
-    run_study(str(a), tmp_path / "o", quiet=True)
+    run_study(str(a), tmp_path / "o", quiet=True, figures=False)
     b = _write(tmp_path, seeds=2, chunk=2, duration=1.5, name="b.toml")
     b.write_text(b.read_text().replace('name = "small"', 'name = "small"'))
     with pytest.raises(ParameterError, match="different study"):
-        run_study(str(b), tmp_path / "o", resume=True, quiet=True)
+        run_study(str(b), tmp_path / "o", resume=True, quiet=True, figures=False)
 
 
 def test_confidence_interval_coverage_on_synthetic_data():
@@ -256,13 +262,14 @@ def test_numeric_grid_axis_gets_a_curve_and_payload_is_a_valid_axis(tmp_path):
 
 @pytest.mark.parametrize("sig, workers", [(signal.SIGINT, 2), (signal.SIGTERM, 1)])
 def test_interrupt_stops_cleanly_and_says_how_to_resume(tmp_path, sig, workers):
-    study = _write(tmp_path, seeds=200, chunk=2, duration=0.4)   # ends before the step at 1 s
+    # 4 cells x 50 seeds in tasks of 2 runs: interrupted after 10 runs, 95 tasks are left
+    study = _write(tmp_path, seeds=50, chunk=2, duration=0.4)   # ends before the step at 1 s
     out = tmp_path / "stopped"
     # the study gets SIGINT's default disposition: started from a background job (`cmd &`
     # in a non-interactive shell, as a CI script may be), it would inherit SIGINT ignored,
     # Python would then install no KeyboardInterrupt handler, and Ctrl-C could not reach it
     proc = subprocess.Popen([sys.executable, "-m", "ltsmc.cli", "study", str(study), "--out",
-                             str(out), "--quiet", "--workers", str(workers)],
+                             str(out), "--quiet", "--no-figures", "--workers", str(workers)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -289,14 +296,14 @@ def test_interrupt_stops_cleanly_and_says_how_to_resume(tmp_path, sig, workers):
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1, err
-    assert re.search(r"interrupted: \d+ of 800 runs stored in .*study.sqlite; continue with: "
+    assert re.search(r"interrupted: \d+ of 200 runs stored in .*study.sqlite; continue with: "
                      r"ltsmc study .* --resume", lines[0]), lines[0]
     stored = int(re.search(r"interrupted: (\d+)", lines[0]).group(1))
     assert stored == len(_results(out)) > 0
     import shlex
     cmd = shlex.split(lines[0].split("continue with: ")[1])
     assert cmd[0] == "ltsmc" and main([*cmd[1:], "--quiet"]) == 0
-    assert len(_results(out)) == 800
+    assert len(_results(out)) == 200
 
 
 def test_study_messages_name_the_users_keys_and_files(tmp_path, capsys):
@@ -318,7 +325,7 @@ def test_summary_shows_the_base_apart_from_the_grid(tmp_path):
     p.write_text('name = "g"\nbase = "paper-smc-noise"\nseeds = 2\nchunk = 2\n'
                  '[set]\n"simulation.duration" = 1.5\n'
                  '[grid]\n"disturbance.rms" = [1.0, 3.0]\n')
-    run_study(str(p), tmp_path / "o", quiet=True)
+    run_study(str(p), tmp_path / "o", quiet=True, figures=False)
     md = (tmp_path / "o" / "summary.md").read_text()
     assert '"rms": 2.0' in md and 'disturbance.rms = [1.0, 3.0]' in md
 
@@ -348,7 +355,7 @@ def test_a_study_of_any_laws_compares_every_pair(tmp_path):
         '"simulation.duration" = 1.5\n[grid]\n'
         '"controller.type" = ["smc", "computed-torque", "super-twisting"]\n'
         '"uncertainty.type" = ["none", "tolerance"]\n')
-    run_study(str(tmp_path / "s.toml"), tmp_path / "out", quiet=True)
+    run_study(str(tmp_path / "s.toml"), tmp_path / "out", quiet=True, figures=False)
     md = (tmp_path / "out" / "summary.md").read_text()
     for b, a in (("computed-torque", "SMC"), ("super-twisting", "SMC"),
                  ("super-twisting", "computed-torque")):
@@ -367,7 +374,8 @@ def _own_law_study(tmp_path, name: str, seeds: int, duration: float, grid: str) 
     (tmp_path / "study.toml").write_text(
         f'name = "{name}"\nbase = "paper-smc-noise"\nseeds = {seeds}\nchunk = 2\n[set]\n'
         f'"simulation.duration" = {duration}\n[grid]\n{grid}\n')
-    return run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True)
+    return run_study(str(tmp_path / "study.toml"), tmp_path / "out", workers=2, quiet=True,
+                     figures=False)
 
 
 def test_a_study_compares_your_own_law_with_a_shipped_one_on_two_workers(tmp_path):

@@ -102,6 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--resume", action="store_true", help="continue an interrupted study")
     st.add_argument("--scheduler", help="Dask scheduler address (needs ltsmc[dask])")
     st.add_argument("--quiet", action="store_true", help="no progress output")
+    st.add_argument("--no-figures", action="store_true",
+                    help="leave the summary's figures out (tables only)")
     st.add_argument("--list", action="store_true", help="list the shipped studies")
     st.set_defaults(func=commands.cmd_study)
 

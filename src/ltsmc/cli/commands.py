@@ -214,7 +214,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     try:
         rep = run_study(args.study, Path(args.out) if args.out else None,
                         workers=args.workers, resume=args.resume, scheduler=args.scheduler,
-                        quiet=args.quiet)
+                        quiet=args.quiet, figures=not args.no_figures)
     except StudyInterrupted as err:
         print(str(err), file=sys.stderr)
         return 130

@@ -166,8 +166,8 @@ def cell_table(data: StudyData) -> list[dict]:
     return out
 
 
-def summarize(data: StudyData, events: list, out: Path) -> Document:
-    """The summary document (and its figures under ``out/figures``)."""
+def summarize(data: StudyData, events: list, out: Path, figures: bool = True) -> Document:
+    """The summary document (and, with ``figures``, its figures under ``out/figures``)."""
     study = data.study
     doc = Document(f"Study {study.name}")
     base = (study.base or study.cells[0].scenario).resolved
@@ -254,6 +254,8 @@ def summarize(data: StudyData, events: list, out: Path) -> Document:
     if answers:
         doc.h2("Answer")
         doc.ul(answers)
+    if not figures:
+        return doc
     doc.h2("Figures")
     figdir = out / "figures"
     for m in ("rms_ss", "steady_state_error", "tv_per_s"):

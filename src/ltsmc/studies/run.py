@@ -25,9 +25,13 @@ def _terminate_as_interrupt(signum, frame):  # SIGTERM -> the same path as Ctrl-
 
 
 def run_study(arg: str, out: Path | None = None, workers: int = 1, resume: bool = False,
-              scheduler: str | None = None, quiet: bool = False) -> dict:
+              scheduler: str | None = None, quiet: bool = False,
+              figures: bool = True) -> dict:
     """Run (or resume) a study and write ``study.sqlite``, ``runs.csv``, ``cells.csv``,
-    ``summary.md``, ``summary.html`` and ``figures/`` under ``out``."""
+    ``summary.md``, ``summary.html`` and (with ``figures``) ``figures/`` under ``out``.
+
+    Each figure takes ~1-2 s to draw on a slow machine (matplotlib), so ``figures=False``
+    (``ltsmc study --no-figures``) leaves them out of a summary nobody will look at."""
     import shlex
     import signal
     study = load_study(resolve_study_arg(arg))
@@ -47,6 +51,8 @@ def run_study(arg: str, out: Path | None = None, workers: int = 1, resume: bool 
                 cmd += ["--workers", str(workers)]
             if scheduler:
                 cmd += ["--scheduler", scheduler]
+            if not figures:
+                cmd += ["--no-figures"]
             raise StudyInterrupted(f"interrupted: {n} of {study.n_runs} runs stored in "
                                    f"{paths['db']}; continue with: {shlex.join(cmd)}") from None
         finally:
@@ -56,7 +62,7 @@ def run_study(arg: str, out: Path | None = None, workers: int = 1, resume: bool 
         data = StudyData.from_rows(study, rows)
         stats = cell_table(data)
         atomic_write_text(out / "cells.csv", csv_text(stats))
-        doc = summarize(data, store.events(), out)
+        doc = summarize(data, store.events(), out, figures)
         atomic_write_text(paths["summary_md"], doc.markdown())
         atomic_write_text(paths["summary_html"], doc.html())
         report.update(out=str(out), runs_stored=len(rows))
