@@ -342,13 +342,16 @@ def law_layouts(controller) -> tuple[tuple, tuple]:
 def positional(law, layouts: tuple[tuple, tuple]):
     """A law of this interface as a function of the older positional form ``(o, g, nm, dt,
     q, qd, r, rd, rdd, st, sn, tau, dg, l, allow_tanh)``, for the numpy loops (``l`` is
-    ``slice(None)``), and four optional last arguments ``ta, lim, sat, qdd`` (the previous
+    ``slice(None)``, or the lanes in turn: ``engine.numpy_loop.numpy_lanes``), and four
+    optional last arguments ``ta, lim, sat, qdd`` (the previous
     applied torque, the drive's limit and its cut, the measured acceleration,
     :class:`Context`; zeros, inf, zeros and zeros when left out); a law already in the
     older form is called without them."""
     if not is_lanes_law(law):
         def older(*args, ta=None, lim=None, sat=None, qdd=None):
-            law(*args[:15])                     # the older form takes none of the four
+            lanes = args[13] if isinstance(args[13], (range, tuple)) else (args[13],)
+            for lane in lanes:                  # the older form takes none of the four
+                law(*args[:13], lane, args[14])
         return older
     make_g = named_rows("Gains", layouts[0])[1]
     make_d = named_rows("Diagnostics", layouts[1])[1]
@@ -362,7 +365,7 @@ def positional(law, layouts: tuple[tuple, tuple]):
         qdd = np.zeros_like(q) if qdd is None else qdd
         c = Context(int(nm[1]), dt, tuple(o), q, qd, r, rd, rdd, st, sn, tau, allow_tanh,
                     True, ta, lim, sat, qdd)
-        fn(c, make_g(g), Model(*nm), make_d(dg), (l,))
+        fn(c, make_g(g), Model(*nm), make_d(dg), l if isinstance(l, (range, tuple)) else (l,))
 
     run.__name__ = getattr(fn, "__name__", "law")
     run.__qualname__ = getattr(fn, "__qualname__", run.__name__)

@@ -83,15 +83,16 @@ def run_reference(law, o, G, nm, P, mdh, n, R_, RD, RDD, noise, meas, ratio, dt,
     # the plant's extra state (the motors, then LuGre's bristles), rows of n joints
     X = np.ascontiguousarray(xe0.T.reshape((-1, n, n_runs))) if xe0.shape[1] else \
         np.zeros((1, n, n_runs))
+    lanes = numpy_loop.numpy_lanes(n_runs)
     if elastic:
         motor = (X[0], X[1])
 
         def advance(q, qd, u, ta):
-            _rk4_elastic(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, (slice(None),),
+            _rk4_elastic(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, lanes,
                          fr, pf, X, stick)
     else:
         def advance(q, qd, u, ta):
-            _rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, (slice(None),), fr, pf,
+            _rk4(pa, mdh, n, q, qd, u, ta, h, substeps, K, W, M, Z, lanes, fr, pf,
                  X, stick)
 
     numpy_loop.reference_loop(law, o, G, nm, n, R_, RD, RDD, noise, meas, ratio, dt,

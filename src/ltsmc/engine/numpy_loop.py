@@ -9,6 +9,21 @@ import numpy as np
 from ..plant.sensors import MOTOR
 from .stages import ENV, actuate, delay_command, envelope, sense
 
+#: batches up to this many runs go through the law and the plant lane by lane (numpy
+#: scalars), larger ones all at once (numpy arrays over the batch): the same arithmetic in
+#: the same order, so the same bits, at a different cost.  On a batch of 2 an array op's
+#: overhead (~1.3 us on the first-generation EPYC) outweighs two scalar ops (~0.1 us
+#: each): planar-2 under LTSMC, 2 runs x 0.8 s, took 10.9 s at once and 3.9 s lane by lane;
+#: 4 runs cost about the same either way, 8 twice as much lane by lane.
+PER_LANE = 4
+
+
+def numpy_lanes(n_runs: int) -> "range | tuple[slice]":
+    """The ``lanes`` argument of the laws and the plant in numpy for a batch of
+    ``n_runs``: every lane in turn (``range``) for a small batch, else every run at once
+    (``(slice(None),)``); see :data:`PER_LANE`."""
+    return range(n_runs) if n_runs <= PER_LANE else (slice(None),)
+
 
 def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, rec_every, q0,
                    qd0, st0, qmax, qdmax, Q, QD, TAU, D, DG, fail, advance,
@@ -49,7 +64,10 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
     env = fr is not None and fr.shape[0] > ENV
     ea = np.empty((n, n_runs))
     n_meas = meas.shape[1]
-    lanes = slice(None)
+    lanes = slice(None)                    # the stages take one lane, here every run
+    law_lanes = numpy_lanes(n_runs)
+    if isinstance(law_lanes, range):         # lane by lane: every lane reads its own gains
+        g = np.ascontiguousarray(np.broadcast_to(g, (g.shape[0], n_runs)))
     if sens_mode:
         qm, qdm, qprev = (np.zeros((n, n_runs)) for _ in range(3))
         vf = np.zeros((4 * n, n_runs))
@@ -69,7 +87,7 @@ def reference_loop(law, o, G, nominal, n, R, RD, RDD, noise, meas, ratio, dt, re
         else:
             seen = (q + m[:n], qd + m[n:])
         sn = st.copy()
-        law(o, g, nominal, dt, *seen, R[k], RD[k], RDD[k], st, sn, tau, dg, lanes, True,
+        law(o, g, nominal, dt, *seen, R[k], RD[k], RDD[k], st, sn, tau, dg, law_lanes, True,
             ta, lim, sat, qddm)
         st = sn
         if delay:
