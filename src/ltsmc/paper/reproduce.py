@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
+from contextlib import contextmanager
 
 import numpy as np
 from pathlib import Path
@@ -150,31 +151,39 @@ def make_figures(trajs: dict[str, Trajectory], fig_dir: Path,
     return {k: plotting.save_figure(f, fig_dir / f"{k}.png") for k, f in figs.items()}
 
 
-def _drives_aside():
-    """:func:`run_drives` submitted to a child process (spawned: a fresh interpreter, its
-    compiles on the other core); ``(pool, future)``, or ``(None, None)`` on one core."""
+@contextmanager
+def _child():
+    """One spawned child process (a fresh interpreter, working on the other core), or
+    ``None`` on one core; left without waiting for what it still runs."""
     import multiprocessing as mp
     import os
     from concurrent.futures import ProcessPoolExecutor
     if (os.cpu_count() or 1) < 2:
-        return None, None
+        yield None
+        return
     pool = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"))
-    return pool, pool.submit(run_drives)
-
-
-def _drives_joined(pool, job, progress: bool):
-    """The child's :func:`run_drives` (run here if there is no child or it failed: the
-    same runs, so the same numbers)."""
-    if job is None:
-        return run_drives()
     try:
-        return job.result()
-    except Exception as err:              # a child that died, or results that failed to
-        _say(progress, f"the drives section's child process failed ({type(err).__name__}: "
-                       f"{err}); running it here")       # cross the process boundary
-        return run_drives()
+        yield pool
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _aside(pool, fn, *args):
+    """``fn(*args)`` submitted to the child ``pool`` (jobs run there one after another);
+    ``None`` without a child."""
+    return None if pool is None else pool.submit(fn, *args)
+
+
+def _joined(job, fn, *args, what: str, progress: bool):
+    """The child's ``fn(*args)``, or ``fn(*args)`` here if there is no child or it failed:
+    the same computation, so the same numbers (and the same figures)."""
+    if job is not None:
+        try:
+            return job.result()
+        except Exception as err:        # a child that died, or results that failed to
+            _say(progress, f"{what}: the child process failed ({type(err).__name__}: "
+                           f"{err}); running it here")     # cross the process boundary
+    return fn(*args)
 
 
 def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
@@ -199,55 +208,61 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     beside.start()
     # the drives section (the six-joint PUMA: its own core, plants, model and laws, most
     # of an empty cache's wait) in a child process from the start, beside the paper's
-    drives_pool, drives_job = _drives_aside()
-    scenarios, trajs, metrics = run_all(quick, progress, out)
-    sc_long, tr_long = run_long(quick)
-    t_rob = time.perf_counter()
-    robust = run_robustness(quick)
-    _say(progress, f"robustness: {len(robust)} batches of seeded runs in "
-                   f"{time.perf_counter() - t_rob:.1f} s")
-    tuned = run_tuned(quick, QUICK_DURATION)
-    t_r = time.perf_counter()
-    real = run_real(quick, QUICK_DURATION)
-    if real is not None:
-        _say(progress, "tuned laws under drive limits and quantised, delayed sensing: "
-                       f"evaluated in {time.perf_counter() - t_r:.1f} s")
-    t_d = time.perf_counter()
-    where = ", in a child process since the start" if drives_job is not None else ""
-    _say(progress, f"the arm with its drives (puma560-drives) and the chattering study: "
-                   f"{DRIVES_RUNS} runs on the six-joint PUMA{where} (the first compiles its "
-                   "plants and laws, minutes) ...")
-    drives = _drives_joined(drives_pool, drives_job, progress)
-    _say(progress, f"the arm with its drives and the chattering study: {DRIVES_RUNS} runs, "
-                   f"waited {time.perf_counter() - t_d:.1f} s for them")
-    beside.join()
-    if "error" in got:
-        raise got["error"]
-    continuous, wall_c = got["runs"], got["wall"]
-    _say(progress, f"continuous-time (RK45) runs in {wall_c:.1f} s (beside the others)")
-    rows = _records(scenarios, metrics)
-    atomic_write_text(out / "metrics.csv", csv_text(rows, CSV_FIELDS, units=True))
-    atomic_write_text(out / "metrics.json", dumps_json({"fields": list(CSV_FIELDS),
-                                                        "units": dict(METRIC_UNITS),
-                                                        "records": rows}))
-    paper = {("no disturbance", "SMC"): metrics["paper-smc"],
-             ("no disturbance", "LTSMC"): metrics["paper-ltsmc"],
-             ("40% disturbance", "SMC"): metrics["paper-smc-noise"],
-             ("40% disturbance", "LTSMC"): metrics["paper-ltsmc-noise"],
-             ("no disturbance", "SMC sat"): metrics["paper-smc"],
-             ("no disturbance", "LTSMC sign"): metrics["paper-ltsmc"],
-             ("no disturbance", "SMC sign"): metrics["smc-sign"],
-             ("no disturbance", "LTSMC sat"): metrics["ltsmc-sat"],
-             ("40% disturbance", "SMC sat"): metrics["paper-smc-noise"],
-             ("40% disturbance", "LTSMC sign"): metrics["paper-ltsmc-noise"],
-             ("40% disturbance", "SMC sign"): metrics["smc-sign-noise"],
-             ("40% disturbance", "LTSMC sat"): metrics["ltsmc-sat-noise"]}
-    claims = evaluate_claims(paper)
-    atomic_write_text(out / "claims.csv", csv_text([c.as_dict() for c in claims]))
-    _say(progress, "drawing figures ...")
-    all_trajs = {**trajs, LONG_RUN: tr_long}
-    all_scenarios = {**scenarios, LONG_RUN: sc_long}
-    figures = make_figures(all_trajs, out / "figures", all_scenarios)
+    # runs; then, in the same child, the paper's figures (matplotlib: ~20 s of a warm
+    # run), beside the robustness, tuned and real runs
+    with _child() as pool:
+        drives_job = _aside(pool, run_drives)
+        scenarios, trajs, metrics = run_all(quick, progress, out)
+        sc_long, tr_long = run_long(quick)
+        all_trajs = {**trajs, LONG_RUN: tr_long}
+        all_scenarios = {**scenarios, LONG_RUN: sc_long}
+        fig_args = (all_trajs, out / "figures", all_scenarios)
+        figures_job = _aside(pool, make_figures, *fig_args)
+        t_rob = time.perf_counter()
+        robust = run_robustness(quick)
+        _say(progress, f"robustness: {len(robust)} batches of seeded runs in "
+                       f"{time.perf_counter() - t_rob:.1f} s")
+        tuned = run_tuned(quick, QUICK_DURATION)
+        t_r = time.perf_counter()
+        real = run_real(quick, QUICK_DURATION)
+        if real is not None:
+            _say(progress, "tuned laws under drive limits and quantised, delayed sensing: "
+                           f"evaluated in {time.perf_counter() - t_r:.1f} s")
+        t_d = time.perf_counter()
+        where = ", in a child process since the start" if pool is not None else ""
+        _say(progress, f"the arm with its drives (puma560-drives) and the chattering study: "
+                       f"{DRIVES_RUNS} runs on the six-joint PUMA{where} (the first compiles its "
+                       "plants and laws, minutes) ...")
+        drives = _joined(drives_job, run_drives, what="the drives section", progress=progress)
+        _say(progress, f"the arm with its drives and the chattering study: {DRIVES_RUNS} runs, "
+                       f"waited {time.perf_counter() - t_d:.1f} s for them")
+        beside.join()
+        if "error" in got:
+            raise got["error"]
+        continuous, wall_c = got["runs"], got["wall"]
+        _say(progress, f"continuous-time (RK45) runs in {wall_c:.1f} s (beside the others)")
+        rows = _records(scenarios, metrics)
+        atomic_write_text(out / "metrics.csv", csv_text(rows, CSV_FIELDS, units=True))
+        atomic_write_text(out / "metrics.json", dumps_json({"fields": list(CSV_FIELDS),
+                                                            "units": dict(METRIC_UNITS),
+                                                            "records": rows}))
+        paper = {("no disturbance", "SMC"): metrics["paper-smc"],
+                 ("no disturbance", "LTSMC"): metrics["paper-ltsmc"],
+                 ("40% disturbance", "SMC"): metrics["paper-smc-noise"],
+                 ("40% disturbance", "LTSMC"): metrics["paper-ltsmc-noise"],
+                 ("no disturbance", "SMC sat"): metrics["paper-smc"],
+                 ("no disturbance", "LTSMC sign"): metrics["paper-ltsmc"],
+                 ("no disturbance", "SMC sign"): metrics["smc-sign"],
+                 ("no disturbance", "LTSMC sat"): metrics["ltsmc-sat"],
+                 ("40% disturbance", "SMC sat"): metrics["paper-smc-noise"],
+                 ("40% disturbance", "LTSMC sign"): metrics["paper-ltsmc-noise"],
+                 ("40% disturbance", "SMC sign"): metrics["smc-sign-noise"],
+                 ("40% disturbance", "LTSMC sat"): metrics["ltsmc-sat-noise"]}
+        claims = evaluate_claims(paper)
+        atomic_write_text(out / "claims.csv", csv_text([c.as_dict() for c in claims]))
+        _say(progress, "drawing figures ...")
+        figures = _joined(figures_job, make_figures, *fig_args, what="the figures",
+                          progress=progress)
     doc = build_report(all_scenarios, all_trajs, {**metrics, LONG_RUN: tr_long.metrics},
                        claims, figures, out, quick, robust=robust, continuous=continuous,
                        tuned=tuned, real=real, drives=drives)
