@@ -60,8 +60,9 @@ def continuous_run(sc: Scenario, t_end: float | None = None, rtol: float = 1e-3,
         st = x[6:9, None].copy()
         tau = np.empty((3, 1))
         dg = np.empty((n_dg, 1))
+        # lane 0 alone: numpy scalars (``engine.numpy_loop.numpy_lanes``), the same bits
         law(o, g, nm, 0.0, x[0:3, None], x[3:6, None], r, rd, rdd, st, st.copy(), tau, dg,
-            slice(None), True)
+            range(1), True)
         return tau[:, 0], r - x[0:3]
 
     def rhs(t: float, x: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -108,9 +109,10 @@ def continuous_run(sc: Scenario, t_end: float | None = None, rtol: float = 1e-3,
             if a <= t <= b:
                 xs[k] = s(t)
                 break
-    tau_grid = np.array([torque(t, xk)[0] for t, xk in zip(grid, xs)])
+    on_grid = [torque(t, xk) for t, xk in zip(grid, xs)]
+    tau_grid = np.array([tau for tau, _ in on_grid])
+    e_grid = np.array([e for _, e in on_grid])
     tau_steps = np.array([torque(t, xk)[0] for t, xk in zip(t_steps, x_steps)])
-    e_grid = np.array([torque(t, xk)[1] for t, xk in zip(grid, xs)])
     return {"t": grid, "q": xs[:, :3], "tau": tau_grid, "e": e_grid,
             "t_steps": np.asarray(t_steps), "tau_steps": tau_steps, "evals": evals,
             "stalled_at": stalled_at, "reached": reached, "wall_s": wall}
