@@ -62,7 +62,7 @@ class Probe(Controller):
 def _energy_error(h: float, damping: float = 0.0) -> float:
     """E(0.5 s) - E(0) of the unforced elastic planar-2 (gravity on, springs 200 / 100
     N m/rad, rotors 0.1 / 0.05 kg m^2), started off equilibrium, integrated by the
-    engine's own elastic RK4 with step h."""
+    engine's own elastic RK4 with step h (in numpy, lane by lane: numpy scalars)."""
     d = arms.load("planar-2").description
     link = arms.Arm(d)
     n, B = 2, 1
@@ -83,7 +83,7 @@ def _energy_error(h: float, damping: float = 0.0) -> float:
     zero = np.zeros((n, B))
     _rk4_elastic(pa, d.mdh, n, q, qd, zero, zero, h, int(round(0.5 / h)),
                  np.zeros((11, n, B)), np.zeros((R.NW, n, B)), np.zeros((n, n, B)),
-                 np.zeros((n, B)), (slice(None),), fr, 0.0, X, 0)
+                 np.zeros((n, B)), range(B), fr, 0.0, X, 0)
     assert abs(q[0, 0] - 0.3) > 0.3           # it moved: the arm swings and the springs ring
     return energy() - e0
 

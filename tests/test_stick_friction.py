@@ -14,13 +14,14 @@ cycle are then read off the run.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 import pytest
 from numba.extending import register_jitable
-from scipy.integrate import solve_ivp
+from scipy.integrate import odeint
 
 from ltsmc import arms
 from ltsmc.controllers import SMC, Controller
@@ -79,7 +80,7 @@ class Pull(Controller):
 def _paper(t, x, tau):
     """The LuGre paper's unit mass (eqs. 1-4), state (q, v, z)."""
     q, v, z = x
-    g = PAPER["coulomb"] + (PAPER["static"] - PAPER["coulomb"]) * np.exp(
+    g = PAPER["coulomb"] + (PAPER["static"] - PAPER["coulomb"]) * math.exp(
         -(v / PAPER["stribeck_velocity"]) ** 2)
     zd = v - PAPER["sigma0"] * abs(v) * z / g
     F = PAPER["sigma0"] * z + PAPER["sigma1"] * zd + PAPER["viscous"] * v
@@ -88,13 +89,14 @@ def _paper(t, x, tau):
 
 def _independent(law, duration: float) -> np.ndarray:
     """(q, v) at every sample of the paper's equations under ``law(t, q)`` held per
-    sample."""
+    sample, by ODEPACK's LSODA (``odeint``: scipy's ``solve_ivp(method="LSODA")`` is the
+    same solver behind three times the overhead per call, one call per sample)."""
     x = np.zeros(3)
     out = [x[:2].copy()]
     for k in range(int(round(duration / DT))):
         t = k * DT
-        x = solve_ivp(_paper, (t, t + DT), x, args=(law(t, x[0]),), method="LSODA",
-                      rtol=1e-10, atol=1e-14).y[:, -1]
+        x = odeint(_paper, x, (t, t + DT), args=(law(t, x[0]),), rtol=1e-10, atol=1e-14,
+                   tfirst=True)[-1]
         out.append(x[:2].copy())
     return np.array(out)
 
