@@ -271,3 +271,21 @@ def test_a_sinusoidal_disturbance_has_as_many_joints_as_its_amplitudes():
                                           + np.array([0.0, 1.0]))
     np.testing.assert_allclose(tr.d[0], want, rtol=0, atol=1e-12)
     assert len(SinusoidalDisturbance().amplitude) == 3          # one number: the PUMA's
+
+
+def test_the_reference_engine_lane_by_lane_equals_it_all_at_once(planar, monkeypatch):
+    """Small batches go through the numpy loop lane by lane (numpy scalars), larger ones
+    all at once (arrays over the batch): the same operations in the same order, so the
+    same trajectories to the bit whichever way a batch goes."""
+    from ltsmc.engine import numpy_loop
+    kw = dict(duration=0.1, batch=3, disturbance=NOISE, seed=5, engine_name="reference",
+              reference=Step(final=(1.0, 0.5), time=0.02, joints=2))
+    assert isinstance(numpy_loop.numpy_lanes(3), range)
+    lane_by_lane = simulate(AdaptiveSMC(model=planar), **kw)
+    monkeypatch.setattr(numpy_loop, "PER_LANE", 0)
+    assert not isinstance(numpy_loop.numpy_lanes(3), range)
+    at_once = simulate(AdaptiveSMC(model=planar), **kw)
+    np.testing.assert_array_equal(lane_by_lane.q, at_once.q)
+    np.testing.assert_array_equal(lane_by_lane.tau, at_once.tau)
+    for k in at_once.diagnostics:
+        np.testing.assert_array_equal(lane_by_lane.diagnostics[k], at_once.diagnostics[k])
