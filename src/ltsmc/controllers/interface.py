@@ -347,10 +347,12 @@ def positional(law, layouts: tuple[tuple, tuple]):
     applied torque, the drive's limit and its cut, the measured acceleration,
     :class:`Context`; zeros, inf, zeros and zeros when left out); a law already in the
     older form is called without them."""
+    def lanes_of(l):            # a lane (slice(None): every run), or the lanes in turn
+        return l if isinstance(l, (range, tuple)) else (l,)
+
     if not is_lanes_law(law):
         def older(*args, ta=None, lim=None, sat=None, qdd=None):
-            lanes = args[13] if isinstance(args[13], (range, tuple)) else (args[13],)
-            for lane in lanes:                  # the older form takes none of the four
+            for lane in lanes_of(args[13]):     # the older form takes none of the four
                 law(*args[:13], lane, args[14])
         return older
     make_g = named_rows("Gains", layouts[0])[1]
@@ -365,7 +367,7 @@ def positional(law, layouts: tuple[tuple, tuple]):
         qdd = np.zeros_like(q) if qdd is None else qdd
         c = Context(int(nm[1]), dt, tuple(o), q, qd, r, rd, rdd, st, sn, tau, allow_tanh,
                     True, ta, lim, sat, qdd)
-        fn(c, make_g(g), Model(*nm), make_d(dg), l if isinstance(l, (range, tuple)) else (l,))
+        fn(c, make_g(g), Model(*nm), make_d(dg), lanes_of(l))
 
     run.__name__ = getattr(fn, "__name__", "law")
     run.__qualname__ = getattr(fn, "__qualname__", run.__name__)

@@ -19,6 +19,7 @@ import numpy as np
 from ..util.validation import ParameterError
 from ..models import Puma560
 from ..engine.inputs import run_streams
+from ..engine.numpy_loop import numpy_lanes
 from ..scenarios.scenario import Scenario
 
 __all__ = ["continuous_run"]
@@ -54,15 +55,15 @@ def continuous_run(sc: Scenario, t_end: float | None = None, rtol: float = 1e-3,
     n_held = int(np.ceil(t_end / hold)) + 1
     d_vals = sc.disturbance.values(run_streams(sc.simulation.seed, 0).disturbance, n_held, hold)
     evals = 0
+    lanes = numpy_lanes(1)          # run 0 alone: lane by lane, numpy scalars
 
     def torque(t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r, rd, rdd = (a[0] for a in sc.reference.evaluate(np.array([t])))
         st = x[6:9, None].copy()
         tau = np.empty((3, 1))
         dg = np.empty((n_dg, 1))
-        # lane 0 alone: numpy scalars (``engine.numpy_loop.numpy_lanes``), the same bits
         law(o, g, nm, 0.0, x[0:3, None], x[3:6, None], r, rd, rdd, st, st.copy(), tau, dg,
-            range(1), True)
+            lanes, True)
         return tau[:, 0], r - x[0:3]
 
     def rhs(t: float, x: np.ndarray, d: np.ndarray) -> np.ndarray:
